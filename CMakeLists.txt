@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(btfkit VERSION 0.1.0 LANGUAGES CXX)
+
+# Release by default: the simulator and the model builder are numeric kernels.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(BTFKIT_WERROR "Treat warnings as errors (on in CI)" OFF)
+option(BTFKIT_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(BTFKIT_BUILD_BENCH "Build the benchmarks" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+if(BTFKIT_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenImageIO REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(apriltag REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# One static library per module; the include root is the repository root, so
+# code says #include "core/direction.hpp".
+function(btfkit_module name)
+  cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
+  add_library(btfkit_${name} STATIC ${sources})
+  target_include_directories(btfkit_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(btfkit_${name} PUBLIC ${M_DEPS})
+endfunction()
+
+btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
+                        OpenSSL::Crypto Threads::Threads)
+btfkit_module(sim DEPS btfkit_core apriltag::apriltag apriltag::apriltag-utils)
+
+file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(btfkit ${cli_sources})
+target_link_libraries(btfkit PRIVATE btfkit_sim btfkit_core CLI11::CLI11)
+
+if(BTFKIT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(BTFKIT_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

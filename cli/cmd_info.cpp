@@ -1,0 +1,112 @@
+// btfkit info: what a dataset directory holds, checked as it is read.
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.hpp"
+#include "cli/format.hpp"
+#include "core/direction.hpp"
+#include "core/error.hpp"
+#include "core/ground_truth.hpp"
+#include "core/session.hpp"
+
+namespace btfkit::cli {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct ThetaRange {
+  double lo = 1e9, hi = -1e9;
+  void add(const Eigen::Vector3d& d) {
+    const double t = rad_to_deg(spherical_from_direction(d).theta);
+    lo = std::min(lo, t), hi = std::max(hi, t);
+  }
+};
+
+int session_info(const fs::path& dir, bool verify, bool as_json) {
+  SessionReadOptions ro;
+  ro.verify_checksums = verify;
+  const Session s = read_session(dir, ro);
+  std::uint64_t frame_bytes = 0;
+  for (const auto& f : s.frames) frame_bytes += f.bytes;
+  ThetaRange views, lights;
+  for (const auto& v : s.header.views) views.add(v.pose.centre());
+  for (const auto& l : s.header.lights) lights.add(l.position_mm);
+  std::vector<double> turntable;
+  for (const auto& v : s.header.views)
+    if (std::find(turntable.begin(), turntable.end(), v.turntable_deg) == turntable.end())
+      turntable.push_back(v.turntable_deg);
+  std::optional<GroundTruth> truth;
+  if (s.has_ground_truth) truth = read_ground_truth(dir);
+  const bool complete = long(s.frames.size()) == s.header.planned_frames;
+
+  if (as_json) {
+    nlohmann::json j = {{"kind", "session"},
+                        {"dir", dir.string()},
+                        {"rig", s.header.rig_name},
+                        {"created_utc", s.header.created_utc},
+                        {"cameras", s.header.cameras.size()},
+                        {"views", s.header.views.size()},
+                        {"lights", s.header.lights.size()},
+                        {"turntable_angles", turntable.size()},
+                        {"tags", s.board.tags.size()},
+                        {"frames", s.frames.size()},
+                        {"planned_frames", s.header.planned_frames},
+                        {"complete", complete},
+                        {"frame_bytes", frame_bytes},
+                        {"checksums_verified", verify},
+                        {"ground_truth", truth.has_value()}};
+    if (truth) j["ground_truth_frames"] = truth->frames.size();
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("capture session  %s\n", dir.c_str());
+  std::printf("  rig        %s (created %s)\n", s.header.rig_name.c_str(), s.header.created_utc.c_str());
+  for (const auto& c : s.header.cameras)
+    std::printf("  camera     %s: %dx%d, fx %.1f px, %d-bit %s, %d channels\n", c.id.c_str(),
+                c.model.width, c.model.height, c.model.fx, c.bit_depth,
+                c.transfer == Transfer::SRGB ? "sRGB" : "linear", c.channels);
+  std::printf("  views      %zu (theta %.0f..%.0f deg), %zu turntable angle(s)\n",
+              s.header.views.size(), views.lo, views.hi, turntable.size());
+  std::printf("  lights     %zu (theta %.0f..%.0f deg)\n", s.header.lights.size(), lights.lo, lights.hi);
+  std::printf("  board      %s, %zu tags, sample %.1f x %.1f mm\n", s.board.family.c_str(),
+              s.board.tags.size(), s.board.sample.width(), s.board.sample.height());
+  std::printf("  frames     %zu of %ld planned%s, %s, files present%s\n", s.frames.size(),
+              s.header.planned_frames, complete ? " (complete)" : " (INCOMPLETE)",
+              format_bytes(frame_bytes).c_str(), verify ? ", checksums verified" : "");
+  if (!s.frames.empty())
+    std::printf("  exposure   %.0f us, gain %.2f (first frame)\n", s.frames[0].exposure_us,
+                s.frames[0].gain);
+  if (truth)
+    std::printf("  truth      %zu frames: homography, pose, light; ideal textures %dx%d at %.2f "
+                "texels/mm; material %s\n",
+                truth->frames.size(), truth->header.texture.width(), truth->header.texture.height(),
+                truth->header.texture.texels_per_mm, truth->header.material.c_str());
+  else
+    std::printf("  truth      none (a hardware capture)\n");
+  return 0;
+}
+
+}  // namespace
+
+Command add_info_command(CLI::App& app) {
+  struct Options {
+    std::string dir;
+    bool verify = false, json = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand("info", "Summarise and check a dataset directory");
+  sub->add_option("DIR", o->dir, "Capture session directory")->required();
+  sub->add_flag("--verify", o->verify, "Also verify every frame's SHA-256");
+  sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
+  return {sub, [o] {
+            const fs::path dir = o->dir;
+            if (fs::exists(dir / "session.json")) return session_info(dir, o->verify, o->json);
+            throw FileError(dir, "not a btfkit dataset (no session.json)");
+          }};
+}
+
+}  // namespace btfkit::cli

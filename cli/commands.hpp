@@ -1,0 +1,17 @@
+#pragma once
+// Each subcommand registers itself on the CLI11 app and returns the function that runs it.
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace btfkit::cli {
+
+struct Command {
+  CLI::App* app;            // the subcommand, with its options
+  std::function<int()> run;  // called when it was chosen; returns the exit code
+};
+
+Command add_sim_command(CLI::App& app);
+Command add_info_command(CLI::App& app);
+
+}  // namespace btfkit::cli

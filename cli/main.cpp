@@ -1,0 +1,26 @@
+// btfkit: one command, a subcommand per job. Errors print one line "btfkit: error: ..." and exit 1.
+#include <cstdio>
+#include <exception>
+
+#include "cli/commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"btfkit: run BTF capture rigs, rectify their photos and build TensorTextures models"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "btfkit 0.1.0");
+  const btfkit::cli::Command commands[] = {btfkit::cli::add_sim_command(app),
+                                           btfkit::cli::add_info_command(app)};
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    for (const auto& c : commands)
+      if (c.app->parsed()) return c.run();
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "btfkit: error: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,65 @@
+#pragma once
+// Pinhole camera with Brown-Conrady distortion, the model OpenCV uses (same k1, k2, p1, p2, k3).
+//
+// Pixel convention: integer pixel coordinates are pixel CENTRES (OpenCV's convention); pixel (0,0)
+// covers [-0.5, 0.5] x [-0.5, 0.5]. The apriltag library reports corners with the origin at the
+// pixel's corner instead; rectify/ converts at that boundary.
+//
+// Frames: a point X in the sample (world) frame maps to the camera frame as R X + t; the camera
+// looks along its +z, x to the right of the image, y down the image.
+#include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
+
+namespace btfkit {
+
+struct Distortion {
+  double k1 = 0, k2 = 0, k3 = 0;  // radial
+  double p1 = 0, p2 = 0;          // tangential
+  bool is_zero() const { return k1 == 0 && k2 == 0 && k3 == 0 && p1 == 0 && p2 == 0; }
+};
+
+struct CameraModel {
+  int width = 0, height = 0;  // image size in pixels
+  double fx = 0, fy = 0;      // focal lengths in pixels
+  double cx = 0, cy = 0;      // principal point, pixel-centre convention
+  Distortion distortion;
+
+  Eigen::Matrix3d K() const;
+
+  // Normalised image coordinates (x/z, y/z) -> distorted normalised coordinates.
+  Eigen::Vector2d distort(const Eigen::Vector2d& undistorted) const;
+  // Inverse of distort, by Newton iteration on the 2x2 Jacobian (converges to 1e-12 for any
+  // distortion that is monotone over the image). Throws btfkit::Error if it does not converge.
+  Eigen::Vector2d undistort(const Eigen::Vector2d& distorted) const;
+
+  // Camera-frame point -> distorted pixel. The point must be in front of the camera (z > 0).
+  Eigen::Vector2d project(const Eigen::Vector3d& p_camera) const;
+  // Distorted pixel -> unit-free ray (x, y, 1) in the camera frame.
+  Eigen::Vector3d unproject(const Eigen::Vector2d& pixel) const;
+
+  // Pixel <-> normalised coordinates without distortion (K and its inverse).
+  Eigen::Vector2d pixel_from_normalized(const Eigen::Vector2d& n) const;
+  Eigen::Vector2d normalized_from_pixel(const Eigen::Vector2d& px) const;
+
+  // Throws btfkit::Error if sizes or focal lengths are not positive or values are not finite.
+  void validate() const;
+};
+
+struct CameraPose {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // world -> camera rotation
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();      // world -> camera translation (mm)
+  Eigen::Vector3d centre() const { return -R.transpose() * t; }  // camera centre in world (mm)
+  // Pose of a camera at `centre` looking at `target`, with the image's "up" (-y) as close as
+  // possible to `up` (which must not be parallel to the viewing direction).
+  static CameraPose look_at(const Eigen::Vector3d& centre, const Eigen::Vector3d& target,
+                            const Eigen::Vector3d& up);
+};
+
+// JSON: {"width","height","fx","fy","cx","cy","distortion":{"k1","k2","k3","p1","p2"}} and
+// {"R": [[..],[..],[..]], "t": [..]}. from_json validates and throws btfkit::Error.
+void to_json(nlohmann::json& j, const CameraModel& c);
+void from_json(const nlohmann::json& j, CameraModel& c);
+void to_json(nlohmann::json& j, const CameraPose& p);
+void from_json(const nlohmann::json& j, CameraPose& p);
+
+}  // namespace btfkit

@@ -1,0 +1,102 @@
+#include "core/ground_truth.hpp"
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+#include "core/image.hpp"
+#include "core/json_io.hpp"
+#include "core/jsonl_appender.hpp"
+
+namespace btfkit {
+namespace fs = std::filesystem;
+
+void to_json(nlohmann::json& j, const TruthHeader& h) {
+  j = {{"format", "btfkit-truth"}, {"version", 1},       {"texture_frame", h.texture},
+       {"camera", h.camera},       {"material", h.material}, {"texture_units", "normalised digital value, linear"},
+       {"extra", h.extra}};
+}
+
+void from_json(const nlohmann::json& j, TruthHeader& h) {
+  const std::string ctx = "truth";
+  if (json_field<std::string>(j, "format", ctx) != "btfkit-truth")
+    throw Error("truth: 'format' is not \"btfkit-truth\"");
+  if (json_field<int>(j, "version", ctx) != 1) throw Error("truth: unsupported version");
+  h.texture = json_field<TextureFrame>(j, "texture_frame", ctx);
+  h.camera = json_field<CameraModel>(j, "camera", ctx);
+  h.material = json_field<std::string>(j, "material", ctx);
+  h.extra = json_field_or<nlohmann::json>(j, "extra", nlohmann::json::object(), ctx);
+}
+
+void to_json(nlohmann::json& j, const FrameTruth& t) {
+  j = {{"frame", t.frame},
+       {"homography", json_mat3(t.homography)},
+       {"pose", t.pose},
+       {"camera_centre_mm", json_vec3(t.pose.centre())},
+       {"light_pos_mm", json_vec3(t.light_pos_mm)},
+       {"light_dir", json_vec3(t.light_dir)},
+       {"view_dir", json_vec3(t.view_dir)},
+       {"texture", t.texture_file}};
+}
+
+void from_json(const nlohmann::json& j, FrameTruth& t) {
+  const std::string ctx = "truth record";
+  t.frame = json_field<long>(j, "frame", ctx);
+  auto h = json_field<std::array<std::array<double, 3>, 3>>(j, "homography", ctx);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) t.homography(r, c) = h[r][c];
+  t.pose = json_field<CameraPose>(j, "pose", ctx);
+  t.light_pos_mm = json_vec3_field(j, "light_pos_mm", ctx);
+  t.light_dir = json_vec3_field(j, "light_dir", ctx);
+  t.view_dir = json_vec3_field(j, "view_dir", ctx);
+  t.texture_file = json_field<std::string>(j, "texture", ctx);
+}
+
+TruthWriter::TruthWriter(const fs::path& session_dir, const TruthHeader& header)
+    : dir_(session_dir / "truth") {
+  std::error_code ec;
+  fs::create_directories(dir_ / "textures", ec);
+  if (ec) throw FileError(dir_, "cannot create directory: " + ec.message());
+  write_json_file(dir_ / "truth.json", nlohmann::json(header));
+  records_ = std::make_unique<JsonlAppender>(dir_ / "frames.jsonl");
+}
+
+TruthWriter::~TruthWriter() = default;
+
+void TruthWriter::write(FrameTruth truth, const Image& ideal_texture) {
+  if (truth.texture_file.empty()) {
+    char name[40];
+    std::snprintf(name, sizeof name, "textures/%06ld.exr", truth.frame);
+    truth.texture_file = name;
+  }
+  ImageWriteOptions exr;
+  exr.depth = PixelDepth::Float;
+  write_atomically(dir_ / truth.texture_file,
+                   [&](const fs::path& tmp) { save_image(ideal_texture, tmp, exr); });
+  records_->append(nlohmann::json(truth));
+}
+
+const FrameTruth& GroundTruth::frame(long index) const {
+  auto it = frames.find(index);
+  if (it == frames.end()) throw Error("ground truth: no record for frame " + std::to_string(index));
+  return it->second;
+}
+
+GroundTruth read_ground_truth(const fs::path& session_dir) {
+  GroundTruth g;
+  g.dir = session_dir / "truth";
+  const fs::path header = g.dir / "truth.json";
+  try {
+    g.header = read_json_file(header).get<TruthHeader>();
+  } catch (const FileError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw FileError(header, e.what());
+  }
+  for_each_jsonl_record(g.dir / "frames.jsonl", [&](long, const nlohmann::json& j) {
+    FrameTruth t = j.get<FrameTruth>();
+    if (!g.frames.emplace(t.frame, t).second)
+      throw Error("frame " + std::to_string(t.frame) + " is recorded twice");
+  });
+  return g;
+}
+
+}  // namespace btfkit

@@ -1,0 +1,73 @@
+#pragma once
+// Ground truth beside a simulated session, in SESSION/truth/ (docs/formats.md):
+//   truth.json      texture frame, true camera model, material, units of the ideal textures
+//   frames.jsonl    one record per frame (same `frame` index as the journal)
+//   textures/       the ideal rectified texture of each frame, linear float EXR
+// A hardware session has no truth/; everything else about the two is the same.
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "core/camera_model.hpp"
+#include "core/image.hpp"
+#include "core/texture_frame.hpp"
+
+namespace btfkit {
+
+class JsonlAppender;
+
+struct TruthHeader {
+  TextureFrame texture;   // frame of the ideal textures
+  CameraModel camera;     // the true intrinsics and distortion
+  std::string material;   // built-in material name
+  // Ideal textures are in the units of the stored frames (normalised digital value, linear, 1 =
+  // full scale) before noise, clipping and quantisation.
+  nlohmann::json extra = nlohmann::json::object();
+};
+
+struct FrameTruth {
+  long frame = 0;
+  // Sample plane (x, y in mm, z = 0) -> undistorted pixel (pixel-centre convention), H(2,2) = 1.
+  Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();
+  CameraPose pose;                      // true pose, sample frame -> camera
+  Eigen::Vector3d light_pos_mm{0, 0, 0};  // sample frame
+  Eigen::Vector3d light_dir{0, 0, 1};   // sample centre -> light, unit
+  Eigen::Vector3d view_dir{0, 0, 1};    // sample centre -> camera centre, unit
+  std::string texture_file;             // relative to truth/, "textures/000123.exr"
+};
+
+void to_json(nlohmann::json& j, const TruthHeader& h);
+void from_json(const nlohmann::json& j, TruthHeader& h);
+void to_json(nlohmann::json& j, const FrameTruth& t);
+void from_json(const nlohmann::json& j, FrameTruth& t);
+
+// Writes truth/ of a session. Thread-safe like SessionWriter.
+class TruthWriter {
+ public:
+  TruthWriter(const std::filesystem::path& session_dir, const TruthHeader& header);
+  ~TruthWriter();
+  TruthWriter(const TruthWriter&) = delete;
+  TruthWriter& operator=(const TruthWriter&) = delete;
+  // Stores the ideal texture (as float EXR) crash-safely, then appends the record.
+  void write(FrameTruth truth, const Image& ideal_texture);
+
+ private:
+  std::filesystem::path dir_;
+  std::unique_ptr<JsonlAppender> records_;
+};
+
+struct GroundTruth {
+  std::filesystem::path dir;  // SESSION/truth
+  TruthHeader header;
+  std::map<long, FrameTruth> frames;
+  const FrameTruth& frame(long index) const;  // throws Error if absent
+};
+
+// Reads SESSION/truth; FileError naming the file and line on bad input.
+GroundTruth read_ground_truth(const std::filesystem::path& session_dir);
+
+}  // namespace btfkit

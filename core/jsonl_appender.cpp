@@ -1,0 +1,38 @@
+#include "core/jsonl_appender.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.hpp"
+
+namespace btfkit {
+
+JsonlAppender::JsonlAppender(const std::filesystem::path& path) : path_(path) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw FileError(path, std::string("cannot open for appending: ") + std::strerror(errno));
+}
+
+JsonlAppender::~JsonlAppender() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+void JsonlAppender::append(const nlohmann::json& record) {
+  const std::string line = record.dump() + "\n";
+  std::lock_guard lock(mutex_);
+  size_t off = 0;
+  while (off < line.size()) {
+    ssize_t n = ::write(fd_, line.data() + off, line.size() - off);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw FileError(path_, std::string("write failed: ") + std::strerror(errno));
+    off += size_t(n);
+  }
+  if (::fsync(fd_) != 0) throw FileError(path_, std::string("fsync failed: ") + std::strerror(errno));
+}
+
+}  // namespace btfkit

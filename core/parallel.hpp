@@ -1,0 +1,14 @@
+#pragma once
+// A minimal parallel-for over [0, n): `threads` workers pull indices from a shared counter, so
+// uneven items balance. The first exception thrown by any item stops the loop (items not yet
+// started are skipped) and is rethrown on the calling thread.
+#include <cstddef>
+#include <functional>
+
+namespace btfkit {
+
+// threads <= 0 means std::thread::hardware_concurrency().
+int resolve_thread_count(int threads);
+void parallel_for(std::size_t n, int threads, const std::function<void(std::size_t)>& item);
+
+}  // namespace btfkit

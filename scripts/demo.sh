@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Quick start, first command: install what is missing, build, and run the demo pipeline on the
+# simulated rig. Output goes to demo/ (or $BTFKIT_DEMO_DIR).
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+"$root/scripts/install-deps.sh"
+"$root/scripts/build.sh"
+out=${BTFKIT_DEMO_DIR:-$root/demo}
+btfkit="$root/build/btfkit"
+rm -rf "$out/session"
+"$btfkit" sim --config "$root/examples/sim/demo.json" --out "$out/session"
+"$btfkit" info "$out/session"

@@ -1,0 +1,182 @@
+#include "sim/render.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/parallel.hpp"
+
+namespace btfkit::sim {
+
+using Eigen::Vector3d;
+using Eigen::Vector3f;
+constexpr float kInvPi = float(1.0 / 3.14159265358979323846);
+
+SampleSet::SampleSet(const Scene& scene, const Vector3d& eye, int width, int height,
+                     int supersampling, const RayFn& ray, int threads)
+    : width_(width), height_(height), samples_per_pixel_(supersampling * supersampling),
+      pixels_(size_t(width) * size_t(height)) {
+  const int s = supersampling;
+  // Rows are traced in parallel into per-row lists, then concatenated in row order.
+  std::vector<std::vector<MaterialSample>> rows(static_cast<size_t>(height));
+  parallel_for(size_t(height), threads, [&](size_t yy) {
+    const int y = int(yy);
+    auto& out = rows[yy];
+    for (int x = 0; x < width; ++x) {
+      Pixel& px = pixels_[yy * size_t(width) + x];
+      int board_count = 0;
+      Vector3d board_sum(0, 0, 0);
+      px.count = 0;
+      for (int b = 0; b < s; ++b)
+        for (int a = 0; a < s; ++a) {
+          const Vector3d d = ray(x, y, (a + 0.5) / s - 0.5, (b + 0.5) / s - 0.5);
+          const auto hit = scene.trace(eye, d);
+          if (!hit) continue;  // looks above the horizon: black
+          const Vector3d& p = hit->point;
+          if (!hit->on_material) {
+            px.board_reflectance_sum += scene.board_reflectance(p.x(), p.y());
+            board_sum += p;
+            ++board_count;
+            continue;
+          }
+          const MaterialField& m = scene.material();
+          const SurfacePoint sp = m.surface(p.x(), p.y());
+          MaterialSample ms;
+          ms.point = p.cast<float>();
+          ms.normal = m.normal(p.x(), p.y());
+          ms.to_eye = (eye - p).normalized().cast<float>();
+          ms.diffuse = sp.albedo * kInvPi;
+          ms.specular = sp.ks * ((sp.shininess + 8) / 8 * kInvPi);
+          ms.shininess = sp.shininess;
+          out.push_back(ms);
+          ++px.count;
+        }
+      if (board_count > 0) px.board_point = (board_sum / board_count).cast<float>();
+    }
+  });
+  size_t total = 0;
+  for (const auto& r : rows) total += r.size();
+  samples_.reserve(total);
+  // Samples of a row are in pixel order within the row's list.
+  for (int y = 0; y < height; ++y) {
+    size_t offset = 0;
+    for (int x = 0; x < width; ++x) {
+      Pixel& px = pixels_[size_t(y) * width + x];
+      px.first = std::uint32_t(samples_.size() + offset);
+      offset += px.count;
+    }
+    samples_.insert(samples_.end(), rows[size_t(y)].begin(), rows[size_t(y)].end());
+    std::vector<MaterialSample>().swap(rows[size_t(y)]);
+  }
+}
+
+Image SampleSet::shade(const PointLight& light) const {
+  Image img(width_, height_, 3);
+  const Vector3f L = light.position_mm.cast<float>();
+  const float intensity = float(light.intensity);
+  const float norm = 1.0f / float(samples_per_pixel_);
+  for (size_t k = 0; k < pixels_.size(); ++k) {
+    const Pixel& px = pixels_[k];
+    Vector3f sum(0, 0, 0);
+    if (px.board_reflectance_sum > 0) {
+      const Vector3f w = L - px.board_point;
+      const float r2 = w.squaredNorm();
+      const float cos_i = std::max(0.0f, w.z() / std::sqrt(r2));
+      sum.setConstant(px.board_reflectance_sum * kInvPi * intensity * cos_i / r2);
+    }
+    for (std::uint32_t i = px.first; i < px.first + px.count; ++i) {
+      const MaterialSample& ms = samples_[i];
+      Vector3f w = L - ms.point;
+      const float r2 = w.squaredNorm();
+      w /= std::sqrt(r2);
+      const float cos_i = ms.normal.dot(w);
+      if (cos_i <= 0) continue;
+      const float vis = light.shadows ? light.shadows->at(ms.point.x(), ms.point.y()) : 1.0f;
+      if (vis <= 0) continue;
+      const float n_h = std::max(0.0f, ms.normal.dot((w + ms.to_eye).normalized()));
+      const Vector3f f = ms.diffuse + ms.specular * std::pow(n_h, ms.shininess);
+      sum += f * (intensity * cos_i * vis / r2);
+    }
+    sum *= norm;
+    img.pixels[3 * k + 0] = sum.x();
+    img.pixels[3 * k + 1] = sum.y();
+    img.pixels[3 * k + 2] = sum.z();
+  }
+  return img;
+}
+
+namespace {
+// Undistorted normalised coordinates at every pixel centre, interpolated bilinearly for
+// sub-samples: the distortion is smooth, so this is exact to far below 1e-4 px, and it saves a
+// Newton solve per sub-sample.
+struct UndistortTable {
+  int w, h;
+  std::vector<Eigen::Vector2d> n;  // (w + 2) x (h + 2), one pixel of border
+  UndistortTable(const CameraModel& c, int threads) : w(c.width), h(c.height) {
+    n.resize(size_t(w + 2) * size_t(h + 2));
+    parallel_for(size_t(h + 2), threads, [&](size_t j) {
+      for (int i = 0; i < w + 2; ++i)
+        n[j * size_t(w + 2) + i] =
+            c.undistort(c.normalized_from_pixel(Eigen::Vector2d(i - 1, double(j) - 1)));
+    });
+  }
+  Eigen::Vector2d at(double px, double py) const {
+    const double gx = px + 1, gy = py + 1;
+    const int i = std::clamp(int(std::floor(gx)), 0, w), j = std::clamp(int(std::floor(gy)), 0, h);
+    const double tx = gx - i, ty = gy - j;
+    const size_t k = size_t(j) * (w + 2) + i;
+    return (n[k] * (1 - tx) + n[k + 1] * tx) * (1 - ty) +
+           (n[k + w + 2] * (1 - tx) + n[k + w + 3] * tx) * ty;
+  }
+};
+}  // namespace
+
+SampleSet camera_samples(const Scene& scene, const CameraModel& camera, const CameraPose& pose,
+                         int supersampling, int threads) {
+  const UndistortTable table(camera, threads);
+  const Eigen::Matrix3d Rt = pose.R.transpose();
+  return SampleSet(scene, pose.centre(), camera.width, camera.height, supersampling,
+                   [&](int x, int y, double sx, double sy) {
+                     const Eigen::Vector2d n = table.at(x + sx, y + sy);
+                     return Vector3d(Rt * Vector3d(n.x(), n.y(), 1.0));
+                   },
+                   threads);
+}
+
+SampleSet texture_samples(const Scene& scene, const Vector3d& eye, const TextureFrame& frame,
+                          int supersampling, int threads) {
+  return SampleSet(scene, eye, frame.width(), frame.height(), supersampling,
+                   [&](int x, int y, double sx, double sy) {
+                     const Eigen::Vector2d p = frame.mm_from_texel(x + sx, y + sy);
+                     return Vector3d(Vector3d(p.x(), p.y(), 0.0) - eye);
+                   },
+                   threads);
+}
+
+void gaussian_blur(Image& image, double sigma) {
+  if (sigma <= 0) return;
+  const int radius = int(std::ceil(3 * sigma));
+  std::vector<float> kernel(static_cast<size_t>(2 * radius + 1));
+  float total = 0;
+  for (int i = -radius; i <= radius; ++i)
+    total += kernel[size_t(i + radius)] = float(std::exp(-0.5 * i * i / (sigma * sigma)));
+  for (float& k : kernel) k /= total;
+  const int W = image.width, H = image.height, C = image.channels;
+  std::vector<float> tmp(image.pixels.size());
+  auto pass = [&](const std::vector<float>& src, std::vector<float>& dst, bool horizontal) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x)
+        for (int c = 0; c < C; ++c) {
+          float acc = 0;
+          for (int i = -radius; i <= radius; ++i) {
+            const int xx = horizontal ? std::clamp(x + i, 0, W - 1) : x;
+            const int yy = horizontal ? y : std::clamp(y + i, 0, H - 1);
+            acc += kernel[size_t(i + radius)] * src[(size_t(yy) * W + xx) * C + c];
+          }
+          dst[(size_t(y) * W + x) * C + c] = acc;
+        }
+  };
+  pass(image.pixels, tmp, true);
+  pass(tmp, image.pixels, false);
+}
+
+}  // namespace btfkit::sim

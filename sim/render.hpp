@@ -1,0 +1,68 @@
+#pragma once
+// Image formation for the simulator, split at the one place that saves most work: everything that
+// depends on the view only (which surface point each sub-sample sees, its normal, reflectance and
+// the direction back to the eye) is found once per view (`SampleSet`); each light then only shades
+// those points. Anti-aliasing is s x s supersampling per pixel (a box filter).
+//
+// Flat board sub-samples are summed per pixel, and shaded once at their centroid: irradiance from
+// a light hundreds of mm away varies negligibly across one pixel's footprint.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/camera_model.hpp"
+#include "core/image.hpp"
+#include "core/texture_frame.hpp"
+#include "sim/scene.hpp"
+
+namespace btfkit::sim {
+
+struct PointLight {
+  Eigen::Vector3d position_mm;  // sample frame
+  double intensity = 1;         // radiant intensity; irradiance = intensity * cos / r^2
+  const ShadowMap* shadows = nullptr;  // visibility on the material; null = unshadowed
+};
+
+class SampleSet {
+ public:
+  // Ray for sub-sample (sx, sy) of output pixel (x, y): direction from `eye` (sample frame).
+  using RayFn = std::function<Eigen::Vector3d(int x, int y, double sx, double sy)>;
+  SampleSet(const Scene& scene, const Eigen::Vector3d& eye, int width, int height,
+            int supersampling, const RayFn& ray, int threads);
+
+  // Radiance image (RGB, linear) under one light.
+  Image shade(const PointLight& light) const;
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+ private:
+  struct MaterialSample {
+    Eigen::Vector3f point, normal, to_eye;
+    Eigen::Vector3f diffuse;   // albedo / pi
+    Eigen::Vector3f specular;  // ks (n + 8) / (8 pi)
+    float shininess;
+  };
+  struct Pixel {
+    std::uint32_t first = 0, count = 0;  // material sub-samples
+    float board_reflectance_sum = 0;     // over board sub-samples
+    Eigen::Vector3f board_point{0, 0, 0};  // their centroid
+  };
+  int width_, height_, samples_per_pixel_;
+  std::vector<Pixel> pixels_;
+  std::vector<MaterialSample> samples_;
+};
+
+// The camera's view: sub-sample rays through the (distorted) pixel grid.
+SampleSet camera_samples(const Scene& scene, const CameraModel& camera, const CameraPose& pose,
+                         int supersampling, int threads);
+// The ideal rectified texture: rays from the camera centre through each texel's footprint on the
+// board plane, so it is exactly what a perfect rectification of a perfect photo would give.
+SampleSet texture_samples(const Scene& scene, const Eigen::Vector3d& eye, const TextureFrame& frame,
+                          int supersampling, int threads);
+
+// Separable Gaussian blur in place (defocus); sigma in pixels, 0 = none. Edges clamp.
+void gaussian_blur(Image& image, double sigma_px);
+
+}  // namespace btfkit::sim

@@ -1,0 +1,67 @@
+#pragma once
+// What the simulated camera looks at: the fiducial board (a thin printed sheet in the plane z = 0
+// with a window over the sample) lying on a procedural material. Geometry queries only; shading
+// is in sim/render.hpp.
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/board.hpp"
+#include "sim/material.hpp"
+#include "sim/tag_family.hpp"
+
+namespace btfkit::sim {
+
+struct BoardAppearance {
+  float paper = 0.85f;           // diffuse reflectance of the white print
+  float ink = 0.04f;             // of the black print
+  float table = 0.12f;           // beyond the board's edge
+  double board_margin_mm = 10;   // paper beyond the outermost tags
+};
+
+// Visibility of a light from the material surface, on a grid (1 lit, 0 shadowed), bilinear.
+struct ShadowMap {
+  double x0 = 0, y0 = 0, spacing = 1;
+  int nx = 0, ny = 0;
+  std::vector<float> visibility;
+  float at(double x, double y) const;
+};
+
+class Scene {
+ public:
+  Scene(Board board, MaterialField material, BoardAppearance appearance = {});
+
+  const Board& board() const { return board_; }
+  const MaterialField& material() const { return material_; }
+  bool in_window(double x, double y) const { return board_.sample.contains(x, y); }
+
+  // Diffuse reflectance of the sheet at (x, y, 0): tag ink, paper, or the table.
+  float board_reflectance(double x, double y) const;
+
+  // A ray from `origin` (above the plane) along `dir` (dir.z < 0): the point it meets, on the
+  // sheet or, through the window, on the material. Empty if it never reaches the plane.
+  struct Hit {
+    Eigen::Vector3d point;
+    bool on_material = false;
+  };
+  std::optional<Hit> trace(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) const;
+
+  // Shadowing of the material by itself and by the sheet around the window, for a point light.
+  ShadowMap shadow_map(const Eigen::Vector3d& light_pos, double spacing_mm, int threads) const;
+
+ private:
+  struct PlacedTag {
+    TagBitmap bitmap;
+    Eigen::Vector2d centre;
+    Eigen::Matrix2d mm_to_tag;  // inverse of the affine tag -> mm map
+    Eigen::Vector2d lo, hi;     // bounding box of the whole bitmap
+  };
+  Board board_;
+  MaterialField material_;
+  BoardAppearance appearance_;
+  std::vector<PlacedTag> tags_;
+  Eigen::Vector2d board_lo_, board_hi_;
+};
+
+}  // namespace btfkit::sim

@@ -1,0 +1,242 @@
+#include "sim/sim_config.hpp"
+
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.hpp"
+
+namespace btfkit::sim {
+using nlohmann::json;
+
+CameraModel SimCameraConfig::model() const {
+  CameraModel m;
+  m.width = width;
+  m.height = height;
+  m.fx = m.fy = focal_px > 0 ? focal_px : 3.375 * width;
+  m.cx = cx >= 0 ? cx : (width - 1) / 2.0 + 3;
+  m.cy = cy >= 0 ? cy : (height - 1) / 2.0 - 2;
+  m.distortion = distortion;
+  return m;
+}
+
+std::vector<Eigen::Vector3d> SimDirectionsConfig::directions() const {
+  return ring_directions(rings.empty() ? auto_rings(count, theta_max_deg) : rings);
+}
+
+void SimConfig::validate() const {
+  camera.model().validate();
+  if (camera.supersampling < 1 || camera.supersampling > 16)
+    throw Error("sim config: camera.supersampling must be 1..16");
+  if (camera.blur_sigma_px < 0) throw Error("sim config: camera.blur_sigma_px must be >= 0");
+  if (!(camera.distance_mm > 0)) throw Error("sim config: camera.distance_mm must be positive");
+  sensor.validate();
+  if (views.rings.empty() && views.count < 1) throw Error("sim config: views.count must be >= 1");
+  if (dome.layout.rings.empty() && dome.layout.count < 1)
+    throw Error("sim config: lights.count must be >= 1");
+  if (!(dome.radius_mm > 0 && dome.intensity > 0))
+    throw Error("sim config: lights.radius_mm and lights.intensity must be positive");
+  if (turntable_deg.empty()) throw Error("sim config: turntable_deg needs at least one angle");
+  if (!(truth_texels_per_mm > 0) || truth_supersampling < 1)
+    throw Error("sim config: truth.texels_per_mm and truth.supersampling must be positive");
+  if (!(shadow_spacing_mm >= material.spacing_mm))
+    throw Error("sim config: shadow_spacing_mm must be >= material.spacing_mm");
+  bool known = false;
+  for (const auto& n : material_names()) known |= n == material.name;
+  if (!known) throw Error("sim config: unknown material '" + material.name + "' (built in: pebbles, coins, cloth)");
+  views.directions();
+  dome.layout.directions();
+}
+
+long SimConfig::frame_count() const {
+  return long(turntable_deg.size()) * long(views.directions().size()) *
+         long(dome.layout.directions().size());
+}
+
+namespace {
+
+json rings_json(const std::vector<RingSpec>& rings) {
+  json a = json::array();
+  for (const auto& r : rings)
+    a.push_back({{"theta_deg", r.theta_deg}, {"count", r.count}, {"phi_offset_deg", r.phi_offset_deg}});
+  return a;
+}
+
+// Reads known keys of one object; anything else is reported.
+class Fields {
+ public:
+  Fields(const json& j, std::string where) : j_(j), where_(std::move(where)) {
+    if (!j.is_object()) throw Error("sim config: " + where_ + " must be an object");
+  }
+  ~Fields() noexcept(false) {
+    if (std::uncaught_exceptions()) return;
+    for (auto it = j_.begin(); it != j_.end(); ++it)
+      if (!used_.count(it.key()))
+        throw Error("sim config: unknown field '" + prefix() + it.key() + "'");
+  }
+  template <typename T>
+  void get(const char* key, T& out) {
+    used_.insert(key);
+    auto it = j_.find(key);
+    if (it == j_.end()) return;
+    try {
+      out = it->get<T>();
+    } catch (const json::exception& e) {
+      throw Error("sim config: field '" + prefix() + key + "': " + e.what());
+    }
+  }
+  const json* child(const char* key) {
+    used_.insert(key);
+    auto it = j_.find(key);
+    return it == j_.end() ? nullptr : &*it;
+  }
+  std::string prefix() const { return where_.empty() ? "" : where_ + "."; }
+
+ private:
+  const json& j_;
+  std::string where_;
+  std::set<std::string> used_;
+};
+
+void read_rings(const json& a, std::vector<RingSpec>& rings, const std::string& where) {
+  if (!a.is_array()) throw Error("sim config: " + where + " must be an array");
+  rings.clear();
+  for (size_t i = 0; i < a.size(); ++i) {
+    RingSpec r;
+    Fields f(a[i], where + "[" + std::to_string(i) + "]");
+    f.get("theta_deg", r.theta_deg);
+    f.get("count", r.count);
+    f.get("phi_offset_deg", r.phi_offset_deg);
+    rings.push_back(r);
+  }
+}
+
+void read_directions(Fields& f, SimDirectionsConfig& d, const std::string& where) {
+  f.get("count", d.count);
+  f.get("theta_max_deg", d.theta_max_deg);
+  if (const json* r = f.child("rings")) read_rings(*r, d.rings, where + ".rings");
+}
+
+}  // namespace
+
+void to_json(json& j, const SimConfig& c) {
+  const auto& cam = c.camera;
+  const auto& s = c.sensor;
+  const auto& b = c.board;
+  j = {{"rig_name", c.rig_name},
+       {"seed", c.seed},
+       {"threads", c.threads},
+       {"material", {{"name", c.material.name}, {"seed", c.material.seed},
+                     {"spacing_mm", c.material.spacing_mm}, {"margin_mm", c.material.margin_mm},
+                     {"top_gap_mm", c.material.top_gap_mm}}},
+       {"camera", {{"width", cam.width}, {"height", cam.height}, {"focal_px", cam.focal_px},
+                   {"cx", cam.cx}, {"cy", cam.cy},
+                   {"distortion", {{"k1", cam.distortion.k1}, {"k2", cam.distortion.k2},
+                                   {"k3", cam.distortion.k3}, {"p1", cam.distortion.p1},
+                                   {"p2", cam.distortion.p2}}},
+                   {"supersampling", cam.supersampling}, {"blur_sigma_px", cam.blur_sigma_px},
+                   {"distance_mm", cam.distance_mm}, {"pose_jitter_mm", cam.pose_jitter_mm},
+                   {"pose_jitter_deg", cam.pose_jitter_deg}}},
+       {"sensor", {{"exposure_us", s.exposure_us}, {"gain", s.gain}, {"full_well_e", s.full_well_e},
+                   {"read_noise_e", s.read_noise_e}, {"e_per_radiance_s", s.e_per_radiance_s},
+                   {"noise", s.noise}, {"bit_depth", s.bit_depth},
+                   {"transfer", s.transfer == Transfer::SRGB ? "srgb" : "linear"}}},
+       {"views", {{"count", c.views.count}, {"theta_max_deg", c.views.theta_max_deg},
+                  {"rings", rings_json(c.views.rings)}}},
+       {"lights", {{"count", c.dome.layout.count}, {"theta_max_deg", c.dome.layout.theta_max_deg},
+                   {"rings", rings_json(c.dome.layout.rings)}, {"radius_mm", c.dome.radius_mm},
+                   {"intensity", c.dome.intensity}}},
+       {"turntable_deg", c.turntable_deg},
+       {"board", {{"family", b.family}, {"sample_width_mm", b.sample_width_mm},
+                  {"sample_height_mm", b.sample_height_mm}, {"tag_size_mm", b.tag_size_mm},
+                  {"gap_mm", b.gap_mm}, {"min_pitch_mm", b.min_pitch_mm}, {"first_id", b.first_id}}},
+       {"truth", {{"texels_per_mm", c.truth_texels_per_mm}, {"supersampling", c.truth_supersampling}}},
+       {"shadow_spacing_mm", c.shadow_spacing_mm}};
+}
+
+void update_from_json(SimConfig& c, const json& j) {
+  Fields top(j, "");
+  top.get("rig_name", c.rig_name);
+  top.get("seed", c.seed);
+  top.get("threads", c.threads);
+  top.get("turntable_deg", c.turntable_deg);
+  top.get("shadow_spacing_mm", c.shadow_spacing_mm);
+  if (const json* m = top.child("material")) {
+    if (m->is_string()) {
+      c.material.name = m->get<std::string>();
+    } else {
+      Fields f(*m, "material");
+      f.get("name", c.material.name);
+      f.get("seed", c.material.seed);
+      f.get("spacing_mm", c.material.spacing_mm);
+      f.get("margin_mm", c.material.margin_mm);
+      f.get("top_gap_mm", c.material.top_gap_mm);
+    }
+  }
+  if (const json* cj = top.child("camera")) {
+    Fields f(*cj, "camera");
+    auto& cam = c.camera;
+    f.get("width", cam.width);
+    f.get("height", cam.height);
+    f.get("focal_px", cam.focal_px);
+    f.get("cx", cam.cx);
+    f.get("cy", cam.cy);
+    f.get("supersampling", cam.supersampling);
+    f.get("blur_sigma_px", cam.blur_sigma_px);
+    f.get("distance_mm", cam.distance_mm);
+    f.get("pose_jitter_mm", cam.pose_jitter_mm);
+    f.get("pose_jitter_deg", cam.pose_jitter_deg);
+    if (const json* d = f.child("distortion")) {
+      Fields g(*d, "camera.distortion");
+      g.get("k1", cam.distortion.k1);
+      g.get("k2", cam.distortion.k2);
+      g.get("k3", cam.distortion.k3);
+      g.get("p1", cam.distortion.p1);
+      g.get("p2", cam.distortion.p2);
+    }
+  }
+  if (const json* sj = top.child("sensor")) {
+    Fields f(*sj, "sensor");
+    auto& s = c.sensor;
+    f.get("exposure_us", s.exposure_us);
+    f.get("gain", s.gain);
+    f.get("full_well_e", s.full_well_e);
+    f.get("read_noise_e", s.read_noise_e);
+    f.get("e_per_radiance_s", s.e_per_radiance_s);
+    f.get("noise", s.noise);
+    f.get("bit_depth", s.bit_depth);
+    std::string transfer = s.transfer == Transfer::SRGB ? "srgb" : "linear";
+    f.get("transfer", transfer);
+    if (transfer != "linear" && transfer != "srgb")
+      throw Error("sim config: sensor.transfer must be \"linear\" or \"srgb\"");
+    s.transfer = transfer == "srgb" ? Transfer::SRGB : Transfer::Linear;
+  }
+  if (const json* vj = top.child("views")) {
+    Fields f(*vj, "views");
+    read_directions(f, c.views, "views");
+  }
+  if (const json* lj = top.child("lights")) {
+    Fields f(*lj, "lights");
+    read_directions(f, c.dome.layout, "lights");
+    f.get("radius_mm", c.dome.radius_mm);
+    f.get("intensity", c.dome.intensity);
+  }
+  if (const json* bj = top.child("board")) {
+    Fields f(*bj, "board");
+    auto& b = c.board;
+    f.get("family", b.family);
+    f.get("sample_width_mm", b.sample_width_mm);
+    f.get("sample_height_mm", b.sample_height_mm);
+    f.get("tag_size_mm", b.tag_size_mm);
+    f.get("gap_mm", b.gap_mm);
+    f.get("min_pitch_mm", b.min_pitch_mm);
+    f.get("first_id", b.first_id);
+  }
+  if (const json* tj = top.child("truth")) {
+    Fields f(*tj, "truth");
+    f.get("texels_per_mm", c.truth_texels_per_mm);
+    f.get("supersampling", c.truth_supersampling);
+  }
+}
+
+}  // namespace btfkit::sim

@@ -1,0 +1,69 @@
+#pragma once
+// Everything that defines a simulated capture, with the defaults of the demo. The JSON form
+// (`btfkit sim --config FILE`, documented in docs/sim.md) uses the same names; a field left out
+// keeps its default, an unknown field is an error (it is usually a typo).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "core/board.hpp"
+#include "core/camera_model.hpp"
+#include "sim/hemisphere.hpp"
+#include "sim/material.hpp"
+#include "sim/sensor.hpp"
+
+namespace btfkit::sim {
+
+struct SimCameraConfig {
+  int width = 640, height = 480;
+  double focal_px = 0;    // 0: 3.375 x width (the board fills about 70% of the height)
+  double cx = -1, cy = -1;  // < 0: 3 px right of / 2 px above the image centre
+  Distortion distortion{-0.05, 0.01, 0.0, 2e-4, -1e-4};
+  int supersampling = 4;      // s x s sub-samples per pixel
+  double blur_sigma_px = 0.5; // defocus, Gaussian; 0 = sharp
+  double distance_mm = 450;   // from the sample centre
+  double pose_jitter_mm = 0.5;   // true pose differs from the nominal one by about this much
+  double pose_jitter_deg = 0.3;  // and this much rotation
+
+  CameraModel model() const;  // intrinsics with the defaults resolved
+};
+
+struct SimDirectionsConfig {
+  int count = 0;
+  double theta_max_deg = 0;
+  std::vector<RingSpec> rings;  // explicit rings; when non-empty, count and theta_max are ignored
+  std::vector<Eigen::Vector3d> directions() const;
+};
+
+struct SimDomeConfig {
+  SimDirectionsConfig layout{24, 75, {}};
+  double radius_mm = 300;  // LEDs on a hemisphere of this radius (near field, 1/r^2 fall-off)
+  double intensity = 1;    // 1: irradiance pi at normal incidence at the dome's radius
+};
+
+struct SimConfig {
+  std::string rig_name = "btfkit simulated rig";
+  MaterialOptions material;
+  std::uint64_t seed = 1;  // noise and pose jitter; the material layout has its own seed
+  int threads = 0;         // 0: all cores
+  SimCameraConfig camera;
+  SensorConfig sensor;
+  SimDirectionsConfig views{12, 60, {}};
+  SimDomeConfig dome;
+  std::vector<double> turntable_deg{0};  // sample rotations; each multiplies the views
+  BoardLayoutOptions board;
+  double truth_texels_per_mm = 4;  // ideal texture density
+  int truth_supersampling = 4;
+  double shadow_spacing_mm = 0.1;  // grid of the per-light visibility maps
+
+  void validate() const;  // throws btfkit::Error naming the bad field
+  long frame_count() const;
+};
+
+void to_json(nlohmann::json& j, const SimConfig& c);
+// Starts from `c` as it is, so defaults (or earlier settings) survive for absent fields.
+void update_from_json(SimConfig& c, const nlohmann::json& j);
+
+}  // namespace btfkit::sim

@@ -1,0 +1,45 @@
+#include "sim/sim_devices.hpp"
+
+#include <Eigen/Geometry>
+
+#include "core/direction.hpp"
+#include "core/error.hpp"
+
+namespace btfkit::sim {
+
+SimCamera::SimCamera(CameraModel model, SensorConfig sensor, int supersampling,
+                     double blur_sigma_px, int threads)
+    : model_(std::move(model)), sensor_(sensor), supersampling_(supersampling), threads_(threads),
+      blur_sigma_px_(blur_sigma_px) {
+  model_.validate();
+  sensor_.validate();
+}
+
+void SimCamera::set_pose(const Scene& scene, const CameraPose& pose) {
+  pose_ = pose;
+  view_.reset();  // free the previous view before tracing the next
+  view_.emplace(camera_samples(scene, model_, pose, supersampling_, threads_));
+}
+
+Image SimCamera::capture(const std::optional<PointLight>& light, std::uint64_t seed) const {
+  if (!view_) throw Error("simulated camera: capture before set_pose");
+  Image radiance = light ? view_->shade(*light) : Image(model_.width, model_.height, 3);
+  gaussian_blur(radiance, blur_sigma_px_);
+  return expose(radiance, sensor_, seed);
+}
+
+SimDome::SimDome(std::vector<Eigen::Vector3d> positions_mm, double radius_mm, double intensity)
+    : positions_(std::move(positions_mm)), radiant_intensity_(intensity * kPi * radius_mm * radius_mm) {}
+
+void SimDome::switch_on(int led) {
+  if (led < 0 || led >= size())
+    throw Error("simulated dome: no LED " + std::to_string(led) + " (it has " +
+                std::to_string(size()) + ")");
+  lit_ = led;
+}
+
+Eigen::Matrix3d SimTurntable::rig_to_sample() const {
+  return Eigen::AngleAxisd(-deg_to_rad(angle_deg_), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+}  // namespace btfkit::sim

@@ -1,0 +1,73 @@
+#pragma once
+// The simulated rig's three devices, kept apart with narrow interfaces so the acquisition layer
+// can put each behind its Camera / LightDome / Turntable interface.
+//   SimCamera    renders what the real camera would record: optics, supersampling, blur, sensor.
+//   SimDome      LEDs at fixed positions in the rig frame; one (or none) lit at a time.
+//   SimTurntable rotates the sample (and its frame) about the rig's z axis.
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/camera_model.hpp"
+#include "core/image.hpp"
+#include "sim/render.hpp"
+#include "sim/scene.hpp"
+#include "sim/sensor.hpp"
+
+namespace btfkit::sim {
+
+class SimCamera {
+ public:
+  SimCamera(CameraModel model, SensorConfig sensor, int supersampling, double blur_sigma_px,
+            int threads);
+  const CameraModel& model() const { return model_; }
+  const SensorConfig& sensor() const { return sensor_; }
+  SensorConfig& sensor() { return sensor_; }  // exposure and gain are settable
+
+  // Places the camera (true pose, sample frame); traces the view once for all lights.
+  void set_pose(const Scene& scene, const CameraPose& pose);
+  const CameraPose& pose() const { return pose_; }
+  // One frame of linear values in [0, 1] (see sim/sensor.hpp); no light = a dark frame.
+  // Deterministic in `seed`; safe to call from several threads after set_pose.
+  Image capture(const std::optional<PointLight>& light, std::uint64_t seed) const;
+
+ private:
+  CameraModel model_;
+  SensorConfig sensor_;
+  int supersampling_, threads_;
+  double blur_sigma_px_;
+  CameraPose pose_;
+  std::optional<SampleSet> view_;
+};
+
+class SimDome {
+ public:
+  // `intensity` 1 gives irradiance pi at normal incidence at distance `radius_mm`.
+  SimDome(std::vector<Eigen::Vector3d> positions_mm, double radius_mm, double intensity);
+  int size() const { return int(positions_.size()); }
+  const Eigen::Vector3d& position(int led) const { return positions_.at(size_t(led)); }
+  double radiant_intensity() const { return radiant_intensity_; }
+  void switch_on(int led);  // all others off; throws Error for an unknown LED
+  void all_off() { lit_ = -1; }
+  int lit() const { return lit_; }  // -1: all off
+
+ private:
+  std::vector<Eigen::Vector3d> positions_;
+  double radiant_intensity_;
+  int lit_ = -1;
+};
+
+class SimTurntable {
+ public:
+  void rotate_to(double deg) { angle_deg_ = deg; }
+  double angle_deg() const { return angle_deg_; }
+  // Rig frame -> sample frame for the current angle (the sample turned by +angle about z).
+  Eigen::Matrix3d rig_to_sample() const;
+
+ private:
+  double angle_deg_ = 0;
+};
+
+}  // namespace btfkit::sim

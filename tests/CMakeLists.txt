@@ -1,0 +1,19 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# One test executable per module, sources mirroring the module folders.
+function(btfkit_test_suite name)
+  cmake_parse_arguments(T "" "" "DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
+  add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp)
+  target_link_libraries(test_${name} PRIVATE ${T_DEPS} Catch2::Catch2)
+  target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_${name} PRIVATE
+    BTFKIT_BINARY="$<TARGET_FILE:btfkit>")
+  add_dependencies(test_${name} btfkit)
+  catch_discover_tests(test_${name} TEST_PREFIX "${name}: ")
+endfunction()
+
+btfkit_test_suite(core DEPS btfkit_core)
+btfkit_test_suite(sim DEPS btfkit_sim btfkit_core)
+btfkit_test_suite(cli DEPS btfkit_core)

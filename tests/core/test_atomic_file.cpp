@@ -1,0 +1,142 @@
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    path_ = fs::temp_directory_path() / ("btfkit-test-atomic-" + std::to_string(::getpid()) + "-" +
+                                         std::to_string(counter++) + "-" + std::to_string(std::random_device{}()));
+    fs::create_directories(path_);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  ~TempDir() {
+    std::error_code ignored;
+    fs::remove_all(path_, ignored);
+  }
+  const fs::path& path() const { return path_; }
+  fs::path operator/(const std::string& name) const { return path_ / name; }
+
+  std::vector<std::string> entries() const {
+    std::vector<std::string> names;
+    for (const auto& entry : fs::directory_iterator(path_)) names.push_back(entry.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+  }
+
+ private:
+  fs::path path_;
+};
+
+void write_plain(const fs::path& path, const std::string& contents) {
+  std::ofstream(path, std::ios::binary) << contents;
+}
+
+}  // namespace
+
+TEST_CASE("temporary_sibling keeps directory and extension", "[atomic_file]") {
+  const std::string pid = std::to_string(::getpid());
+  CHECK(btfkit::temporary_sibling("dir/name.png") == fs::path("dir/.name.tmp-" + pid + ".png"));
+  CHECK(btfkit::temporary_sibling("/a/b/model.tar.gz") == fs::path("/a/b/.model.tar.tmp-" + pid + ".gz"));
+  CHECK(btfkit::temporary_sibling("journal") == fs::path(".journal.tmp-" + pid));
+}
+
+TEST_CASE("write_file_atomically writes the whole file and leaves no temporary", "[atomic_file]") {
+  TempDir dir;
+  const fs::path target = dir / "session.json";
+  btfkit::write_file_atomically(target, "{\"version\": 1}\n");
+  CHECK(btfkit::read_file(target) == "{\"version\": 1}\n");
+  CHECK(dir.entries() == std::vector<std::string>{"session.json"});
+
+  SECTION("replaces an existing file") {
+    const std::string big(3 << 20, 'x');  // several write() calls' worth
+    btfkit::write_file_atomically(target, big);
+    CHECK(btfkit::read_file(target) == big);
+    CHECK(dir.entries() == std::vector<std::string>{"session.json"});
+  }
+  SECTION("an empty file is still a file") {
+    btfkit::write_file_atomically(target, "");
+    CHECK(fs::exists(target));
+    CHECK(fs::file_size(target) == 0);
+  }
+}
+
+TEST_CASE("write_atomically hands the writer a sibling with the same extension", "[atomic_file]") {
+  TempDir dir;
+  const fs::path target = dir / "image.png";
+  fs::path seen;
+  btfkit::write_atomically(target, [&](const fs::path& tmp) {
+    seen = tmp;
+    CHECK_FALSE(fs::exists(target));  // nothing visible under the final name yet
+    write_plain(tmp, "pixels");
+  });
+  CHECK(seen.parent_path() == target.parent_path());
+  CHECK(seen.extension() == ".png");
+  CHECK(btfkit::read_file(target) == "pixels");
+  CHECK(dir.entries() == std::vector<std::string>{"image.png"});
+}
+
+TEST_CASE("a failing writer leaves the previous file and no temporary", "[atomic_file]") {
+  TempDir dir;
+  const fs::path target = dir / "model.bin";
+  write_plain(target, "previous");
+
+  SECTION("writer throws after writing part of the file") {
+    CHECK_THROWS_WITH(btfkit::write_atomically(target,
+                                               [](const fs::path& tmp) {
+                                                 write_plain(tmp, "half-writ");
+                                                 throw std::runtime_error("disk on fire");
+                                               }),
+                      "disk on fire");
+  }
+  SECTION("writer throws before creating anything") {
+    CHECK_THROWS_AS(btfkit::write_atomically(target, [](const fs::path&) { throw std::logic_error("nope"); }),
+                    std::logic_error);
+  }
+  SECTION("writer returns without producing the file") {
+    CHECK_THROWS_AS(btfkit::write_atomically(target, [](const fs::path&) {}), btfkit::FileError);
+  }
+  CHECK(btfkit::read_file(target) == "previous");
+  CHECK(dir.entries() == std::vector<std::string>{"model.bin"});
+}
+
+TEST_CASE("atomic writing reports file errors with the path", "[atomic_file][errors]") {
+  TempDir dir;
+  const fs::path target = dir / "no-such-dir" / "out.txt";
+  try {
+    btfkit::write_file_atomically(target, "x");
+    FAIL("expected btfkit::FileError");
+  } catch (const btfkit::FileError& e) {
+    CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains("no-such-dir"));
+    CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains("No such file or directory"));
+  }
+  CHECK_THROWS_AS(btfkit::fsync_path(dir / "missing"), btfkit::FileError);
+  CHECK_NOTHROW(btfkit::fsync_path(dir.path()));  // directories can be fsynced too
+
+  const fs::path missing = dir / "missing.txt";
+  try {
+    btfkit::read_file(missing);
+    FAIL("expected btfkit::FileError");
+  } catch (const btfkit::FileError& e) {
+    CHECK(e.file() == missing);
+    CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains(missing.string()));
+  }
+  CHECK_THROWS_AS(btfkit::read_file(dir.path()), btfkit::FileError);  // a directory is not a file
+}
