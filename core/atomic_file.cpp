@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -64,6 +65,10 @@ std::filesystem::path temporary_sibling(const std::filesystem::path& final_path)
   name += final_path.stem().string();
   name += ".tmp-";
   name += std::to_string(::getpid());
+  // A per-process counter: two threads writing the same final path never share a temporary.
+  static std::atomic<unsigned> counter{0};
+  name += '-';
+  name += std::to_string(counter++);
   name += final_path.extension().string();
   return final_path.parent_path() / name;
 }

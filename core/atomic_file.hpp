@@ -8,7 +8,8 @@
 namespace btfkit {
 
 // Temporary sibling of `final_path` that keeps its extension, so format-by-extension writers
-// (OpenImageIO) still pick the right format: "dir/.name.tmp-<pid>.png" for "dir/name.png".
+// (OpenImageIO) still pick the right format: "dir/.name.tmp-<pid>-<n>.png" for
+// "dir/name.png", n counting calls in this process.
 std::filesystem::path temporary_sibling(const std::filesystem::path& final_path);
 
 // Calls write(tmp) to produce the file at a temporary path, then fsyncs and renames it to

@@ -24,8 +24,8 @@ enum class PixelDepth {
   Float,
 };
 
-// Acquisition metadata carried through files where the format allows: EXR keeps both as header
-// attributes, TIFF and PNG keep them as named attributes OpenImageIO stores; JPEG keeps exposure.
+// Acquisition metadata carried through files where the format allows (OpenImageIO 2.4): EXR keeps
+// both as header attributes, PNG both as text chunks; TIFF and JPEG keep only the exposure (EXIF).
 struct ImageMetadata {
   std::optional<double> exposure_s;  // EXIF ExposureTime, seconds
   std::optional<double> gain;        // sensor gain, linear (btfkit:gain)
@@ -51,7 +51,7 @@ struct ImageLoadOptions {
 struct ImageWriteOptions {
   PixelDepth depth = PixelDepth::Auto;
   Transfer transfer = Transfer::Auto;
-  int png_compression = 3;  // zlib level 0-9; 3 is ~3x faster than 6 and a few % larger
+  int png_compression = 3;  // zlib level 0-9; 3 is 1.2-2x faster than 6 and <1% larger (measured)
   int jpeg_quality = 95;
 };
 

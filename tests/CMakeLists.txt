@@ -5,7 +5,8 @@ include(Catch)
 function(btfkit_test_suite name)
   cmake_parse_arguments(T "" "" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
-  add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp)
+  add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/support/temp_dir.cpp)
   target_link_libraries(test_${name} PRIVATE ${T_DEPS} Catch2::Catch2)
   target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(test_${name} PRIVATE

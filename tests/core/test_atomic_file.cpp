@@ -53,9 +53,20 @@ void write_plain(const fs::path& path, const std::string& contents) {
 
 TEST_CASE("temporary_sibling keeps directory and extension", "[atomic_file]") {
   const std::string pid = std::to_string(::getpid());
-  CHECK(btfkit::temporary_sibling("dir/name.png") == fs::path("dir/.name.tmp-" + pid + ".png"));
-  CHECK(btfkit::temporary_sibling("/a/b/model.tar.gz") == fs::path("/a/b/.model.tar.tmp-" + pid + ".gz"));
-  CHECK(btfkit::temporary_sibling("journal") == fs::path(".journal.tmp-" + pid));
+  auto check = [&](const fs::path& final_path, const std::string& dir, const std::string& stem,
+                   const std::string& ext) {
+    const fs::path tmp = btfkit::temporary_sibling(final_path);
+    CHECK(tmp.parent_path() == fs::path(dir));
+    const std::string name = tmp.filename().string();
+    INFO(name);
+    CHECK(name.rfind("." + stem + ".tmp-" + pid + "-", 0) == 0);
+    if (!ext.empty()) CHECK(tmp.extension() == ext);
+  };
+  check("dir/name.png", "dir", "name", ".png");
+  check("/a/b/model.tar.gz", "/a/b", "model.tar", ".gz");
+  check("journal", "", "journal", "");
+  // Two writers of one path in one process never share a temporary.
+  CHECK(btfkit::temporary_sibling("dir/x.png") != btfkit::temporary_sibling("dir/x.png"));
 }
 
 TEST_CASE("write_file_atomically writes the whole file and leaves no temporary", "[atomic_file]") {

@@ -81,7 +81,7 @@ TEST_CASE("spherical_from_direction at known vectors", "[direction]") {
   CHECK(s.phi == Approx(7 * kPi / 4));
 }
 
-TEST_CASE("spherical_from_direction wraps phi into [0, 2 pi)", "[direction]") {
+TEST_CASE("spherical_from_direction wraps phi into 0..2 pi", "[direction]") {
   // Just below the +x axis: atan2 gives a tiny negative angle.
   auto s = btfkit::spherical_from_direction({1, -1e-3, 0});
   CHECK(s.phi == Approx(2 * kPi - 1e-3));

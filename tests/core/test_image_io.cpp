@@ -273,7 +273,7 @@ TEST_CASE("JPEG round trip is close on smooth content", "[image][io]") {
   }
 }
 
-TEST_CASE("integer formats clamp to [0, 1]", "[image][io]") {
+TEST_CASE("integer formats clamp to 0..1", "[image][io]") {
   TempDir dir;
   Image original(5, 1, 1);
   original.pixels = {-0.5f, 1.5f, std::nanf(""), 0.25f, 1.0f};
