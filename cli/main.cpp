@@ -10,6 +10,10 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "btfkit 0.1.0");
   const btfkit::cli::Command commands[] = {btfkit::cli::add_sim_command(app),
                                            btfkit::cli::add_info_command(app)};
+  if (argc < 2) {  // no subcommand: show what there is rather than a bare complaint
+    std::fprintf(stderr, "%s", app.help().c_str());
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -17,4 +17,4 @@ endfunction()
 
 btfkit_test_suite(core DEPS btfkit_core)
 btfkit_test_suite(sim DEPS btfkit_sim btfkit_core)
-btfkit_test_suite(cli DEPS btfkit_core)
+btfkit_test_suite(cli DEPS btfkit_core nlohmann_json::nlohmann_json)

@@ -1,0 +1,112 @@
+// The btfkit command as a user meets it: help, one-line errors, exit codes, and nothing damaged
+// by a command that fails.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
+
+#include "support/temp_dir.hpp"
+
+using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result run(const std::string& args, const fs::path& scratch) {
+  const fs::path out = scratch / "stdout.txt", err = scratch / "stderr.txt";
+  const std::string cmd = std::string(BTFKIT_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+  const int status = std::system(cmd.c_str());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, btfkit::test::slurp(out), btfkit::test::slurp(err)};
+}
+
+const char* kSmall = "--views 2 --lights 2 --width 200 --height 150 --supersampling 2 --texels-per-mm 1 -q";
+
+}  // namespace
+
+TEST_CASE("every command has --help", "[cli]") {
+  btfkit::test::TempDir dir("cli-help");
+  for (const char* cmd : {"", "sim", "info"}) {
+    const Result r = run(std::string(cmd) + " --help", dir.path);
+    INFO(cmd);
+    CHECK(r.code == 0);
+    CHECK_THAT(r.out, Contains("Usage:"));
+  }
+  const Result none = run("", dir.path);
+  CHECK(none.code != 0);
+  CHECK_THAT(none.err + none.out, Contains("sim") && Contains("info"));
+}
+
+TEST_CASE("btfkit sim then btfkit info", "[cli]") {
+  btfkit::test::TempDir dir("cli-sim");
+  const Result sim = run("sim --out " + (dir.path / "s").string() + " --material cloth " + kSmall, dir.path);
+  REQUIRE(sim.code == 0);
+  CHECK_THAT(sim.out, Contains("4 frames") && Contains("cloth"));
+  const Result info = run("info " + (dir.path / "s").string() + " --verify", dir.path);
+  CHECK(info.code == 0);
+  CHECK_THAT(info.out, Contains("4 of 4 planned (complete)") && Contains("checksums verified") &&
+                           Contains("material cloth"));
+  const Result j = run("info --json " + (dir.path / "s").string(), dir.path);
+  REQUIRE(j.code == 0);
+  const auto summary = nlohmann::json::parse(j.out);
+  CHECK(summary["frames"] == 4);
+  CHECK(summary["complete"] == true);
+  CHECK(summary["ground_truth"] == true);
+}
+
+TEST_CASE("sim takes a config file; options given on the command line win", "[cli]") {
+  btfkit::test::TempDir dir("cli-config");
+  std::ofstream(dir.path / "c.json") << R"({"material": "coins", "views": {"count": 3}, "lights": {"count": 1}})";
+  const Result r = run("sim --config " + (dir.path / "c.json").string() + " --out " +
+                       (dir.path / "s").string() + " --views 1 --width 160 --height 120 --supersampling 1 --texels-per-mm 1 -q",
+                       dir.path);
+  REQUIRE(r.code == 0);
+  CHECK_THAT(r.out, Contains("1 frames") && Contains("coins"));
+}
+
+TEST_CASE("errors are one line, exit non-zero, and leave existing data alone", "[cli]") {
+  btfkit::test::TempDir dir("cli-errors");
+  SECTION("info on a directory that is not a dataset") {
+    const Result r = run("info " + dir.path.string(), dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, StartsWith("btfkit: error: ") && Contains("not a btfkit dataset"));
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+  }
+  SECTION("sim over an existing session") {
+    REQUIRE(run("sim --out " + (dir.path / "s").string() + " " + kSmall, dir.path).code == 0);
+    const std::string journal = btfkit::test::slurp(dir.path / "s" / "journal.jsonl");
+    const Result r = run("sim --out " + (dir.path / "s").string() + " " + kSmall, dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, StartsWith("btfkit: error: ") && Contains("already holds a capture session"));
+    CHECK(btfkit::test::slurp(dir.path / "s" / "journal.jsonl") == journal);
+    CHECK(run("info --verify " + (dir.path / "s").string(), dir.path).code == 0);
+  }
+  SECTION("a config file with a typo") {
+    std::ofstream(dir.path / "c.json") << R"({"camera": {"hieght": 100}})";
+    const Result r = run("sim --config " + (dir.path / "c.json").string() + " --out " + (dir.path / "s").string(), dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, Contains("unknown field 'camera.hieght'"));
+    CHECK_FALSE(fs::exists(dir.path / "s"));
+  }
+  SECTION("an unknown material") {
+    const Result r = run("sim --material velvet --out " + (dir.path / "s").string(), dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, Contains("unknown material 'velvet'") && Contains("pebbles"));
+    CHECK_FALSE(fs::exists(dir.path / "s"));
+  }
+  SECTION("a damaged journal") {
+    REQUIRE(run("sim --out " + (dir.path / "s").string() + " " + kSmall, dir.path).code == 0);
+    std::ofstream(dir.path / "s" / "journal.jsonl", std::ios::app) << "{\"frame\": 9";
+    const Result r = run("info " + (dir.path / "s").string(), dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, Contains("journal.jsonl:5:") && Contains("truncated"));
+  }
+}

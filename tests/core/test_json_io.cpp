@@ -1,0 +1,53 @@
+#include <fstream>
+
+#include <catch2/catch.hpp>
+
+#include "core/error.hpp"
+#include "core/json_io.hpp"
+#include "core/texture_frame.hpp"
+#include "support/temp_dir.hpp"
+
+using namespace btfkit;
+using Catch::Matchers::Contains;
+
+TEST_CASE("JSON Lines: records with line numbers, truncation and bad records reported", "[core][json]") {
+  test::TempDir dir("jsonl");
+  const auto path = dir.path / "r.jsonl";
+  std::ofstream(path) << "{\"a\": 1}\n{\"a\": 2}\n";
+  std::vector<long> lines;
+  for_each_jsonl_record(path, [&](long line, const nlohmann::json& j) {
+    lines.push_back(line);
+    CHECK(j["a"] == line);
+  });
+  CHECK(lines == std::vector<long>{1, 2});
+  std::ofstream(path, std::ios::app) << "{\"a\": 3";
+  CHECK_THROWS_WITH(for_each_jsonl_record(path, [](long, const nlohmann::json&) {}),
+                    Contains("r.jsonl:3:") && Contains("truncated"));
+  std::ofstream(path, std::ios::trunc) << "{\"a\": 1}\n[1,\n";
+  CHECK_THROWS_WITH(for_each_jsonl_record(path, [](long, const nlohmann::json&) {}),
+                    Contains("r.jsonl:2:") && Contains("invalid JSON"));
+  std::ofstream(path, std::ios::trunc) << "{\"a\": 1}\n";
+  CHECK_THROWS_WITH(for_each_jsonl_record(path, [](long, const nlohmann::json& j) {
+                      json_field<std::string>(j, "b", "record");
+                    }),
+                    Contains("r.jsonl:1:") && Contains("missing field 'b'"));
+}
+
+TEST_CASE("json_field names the field and the type problem", "[core][json]") {
+  const auto j = nlohmann::json::parse(R"({"n": "x", "v": [1, 2]})");
+  CHECK_THROWS_WITH(json_field<int>(j, "n", "thing"), Contains("thing: field 'n'"));
+  CHECK_THROWS_WITH(json_vec3_field(j, "v", "thing"), Contains("thing: field 'v'"));
+  CHECK(json_field_or<int>(j, "absent", 7, "thing") == 7);
+}
+
+TEST_CASE("texture frame: texel centres, rows downwards from +y", "[core][texture]") {
+  TextureFrame t{{-20, -10, 20, 10}, 4};
+  CHECK(t.width() == 160);
+  CHECK(t.height() == 80);
+  CHECK(t.mm_from_texel(0, 0).isApprox(Eigen::Vector2d(-20 + 0.125, 10 - 0.125)));
+  CHECK(t.mm_from_texel(159, 79).isApprox(Eigen::Vector2d(20 - 0.125, -10 + 0.125)));
+  // Texel edges: -0.5 is the rectangle's edge.
+  CHECK(t.mm_from_texel(-0.5, -0.5).isApprox(Eigen::Vector2d(-20, 10)));
+  const Eigen::Vector2d back = t.texel_from_mm(3.3, -4.4);
+  CHECK(t.mm_from_texel(back.x(), back.y()).isApprox(Eigen::Vector2d(3.3, -4.4)));
+}
