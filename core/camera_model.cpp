@@ -137,16 +137,17 @@ Eigen::Vector2d CameraModel::undistort(const Eigen::Vector2d& distorted) const {
     // Newton has converged all the same.
     converged = step.norm() <= tolerance;
   }
-  const std::string where = message("(", distorted.x(), ", ", distorted.y(), ")");
+  // Formatted only on failure: undistort runs per pixel when maps are built.
+  auto where = [&] { return message("(", distorted.x(), ", ", distorted.y(), ")"); };
   if (!converged) {
-    throw Error(message("undistort: Newton iteration did not converge for normalised point ", where,
+    throw Error(message("undistort: Newton iteration did not converge for normalised point ", where(),
                         "; is the distortion monotone there?"));
   }
   // The Jacobian is symmetric; where it is not positive definite the model has folded over
   // (e.g. strong barrel distortion past its maximum radius), so this root is not the ray that
   // formed the pixel even though it distorts onto it.
   if (!(jacobian(0, 0) > 0 && jacobian.determinant() > 0)) {
-    throw Error(message("undistort: normalised point ", where,
+    throw Error(message("undistort: normalised point ", where(),
                         " lies beyond the fold of the distortion model"));
   }
   return u;

@@ -89,7 +89,7 @@ std::optional<Scene::Hit> Scene::trace(const Eigen::Vector3d& origin,
     }
     lo = t;
   }
-  for (int it = 0; it < 20; ++it) {
+  for (int it = 0; it < 14; ++it) {  // one grid step / 2^14: far below 1e-4 mm
     const double mid = 0.5 * (lo + hi);
     (below(mid) ? hi : lo) = mid;
   }

@@ -19,22 +19,34 @@ Image expose(const Image& radiance, const SensorConfig& s, std::uint64_t seed) {
   Image out(radiance.width, radiance.height, radiance.channels);
   const double e_per_radiance = s.exposure_us * 1e-6 * s.e_per_radiance_s;
   const double value_per_e = s.gain / s.full_well_e;
-  for (size_t k = 0; k < radiance.pixels.size(); ++k) {
-    double e = std::max(0.0, double(radiance.pixels[k]) * e_per_radiance);
+  const double read_var = s.read_noise_e * s.read_noise_e;
+  const size_t n = radiance.pixels.size();
+  // Values are made in pairs: one Box-Muller draw gives two independent normals.
+  for (size_t k = 0; k < n; k += 2) {
+    const std::uint64_t key = hash_combine(seed, k);
+    double normals[2] = {0, 0};
     if (s.noise) {
-      const std::uint64_t key = hash_combine(seed, k);
-      if (e < 30) {  // Poisson by inversion; the normal approximation is poor for few electrons
-        const double u = uniform01(key ^ 0x5851F42D4C957F2Dull);
-        double p = std::exp(-e), cdf = p;
-        int n = 0;
-        while (u > cdf && n < 200) p *= e / ++n, cdf += p;
-        e = n;
-      } else {
-        e += std::sqrt(e) * standard_normal(key);
-      }
-      e += s.read_noise_e * standard_normal(key ^ 0xA24BAED4963EE407ull);
+      const double r = std::sqrt(-2.0 * std::log(uniform01(key)));
+      const double a = 6.283185307179586 * uniform01(key ^ 0xD1B54A32D192ED03ull);
+      normals[0] = r * std::cos(a);
+      normals[1] = r * std::sin(a);
     }
-    out.pixels[k] = float(std::clamp(e * value_per_e, 0.0, 1.0));
+    for (size_t m = 0; m < 2 && k + m < n; ++m) {
+      double e = std::max(0.0, double(radiance.pixels[k + m]) * e_per_radiance);
+      if (s.noise) {
+        if (e < 30) {  // Poisson by inversion: the normal approximation is poor for few electrons
+          const double u = uniform01(hash_combine(key, m + 1));
+          double p = std::exp(-e), cdf = p;
+          int count = 0;
+          while (u > cdf && count < 200) p *= e / ++count, cdf += p;
+          e = count + s.read_noise_e * normals[m];
+        } else {
+          // Shot and read noise are independent normals here: one draw of their summed variance.
+          e += std::sqrt(e + read_var) * normals[m];
+        }
+      }
+      out.pixels[k + m] = float(std::clamp(e * value_per_e, 0.0, 1.0));
+    }
   }
   out.meta.exposure_s = s.exposure_us * 1e-6;
   out.meta.gain = s.gain;

@@ -107,6 +107,7 @@ SimCaptureSummary run_sim_capture(const SimConfig& config, const fs::path& out_d
   ImageWriteOptions frame_format;
   frame_format.depth = config.sensor.bit_depth == 8 ? PixelDepth::U8 : PixelDepth::U16;
   frame_format.transfer = config.sensor.transfer;
+  frame_format.png_compression = 1;  // noisy frames: level 1 is ~20% faster than 3, <1% larger
   const double value_scale = config.sensor.value_per_radiance();
 
   Progress progress("sim", header.planned_frames, "frames", progress_options);

@@ -1,6 +1,7 @@
 // Image formation: ray marching against a brute-force search, shadows that fall away from the
 // light, appearance that changes with view and light.
 #include <cmath>
+#include <map>
 
 #include <catch2/catch.hpp>
 
@@ -140,4 +141,30 @@ TEST_CASE("the texture changes with the view, not only in brightness", "[sim][re
   const double rel = std::sqrt(sq / double(top.pixels.size())) / (1.0 / double(top.pixels.size()));
   INFO("relative RMS difference after matching brightness: " << rel);
   CHECK(rel > 0.15);
+}
+
+TEST_CASE("built-in materials: relief as documented, below the sheet, varied albedo", "[sim][material]") {
+  const std::map<std::string, std::pair<double, double>> relief = {
+      {"pebbles", {1.6, 2.0}}, {"coins", {1.2, 1.6}}, {"cloth", {0.25, 0.45}}};
+  for (const auto& name : material_names()) {
+    MaterialOptions o;
+    o.name = name;
+    o.spacing_mm = 0.1;
+    const MaterialField m = make_material(o, {-20, -20, 20, 20});
+    INFO(name);
+    CHECK(-m.min_height() >= relief.at(name).first);
+    CHECK(-m.min_height() <= relief.at(name).second);
+    float top = -1e9f, lo_albedo = 1e9f, hi_albedo = -1e9f;
+    for (double y = -20; y <= 20; y += 0.37)
+      for (double x = -20; x <= 20; x += 0.37) {
+        top = std::max(top, m.height(x, y));
+        const float a = m.surface(x, y).albedo.mean();
+        lo_albedo = std::min(lo_albedo, a), hi_albedo = std::max(hi_albedo, a);
+      }
+    CHECK(top <= -o.top_gap_mm + 1e-6);
+    CHECK(top > -o.top_gap_mm - 0.2);
+    CHECK(hi_albedo > 2 * lo_albedo);  // spatially varying, not a flat colour
+  }
+  CHECK_THROWS_WITH(make_material({.name = "velvet"}, {-1, -1, 1, 1}),
+                    Catch::Matchers::Contains("unknown material 'velvet'"));
 }
