@@ -4,7 +4,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/install-deps.sh"
-"$root/scripts/build.sh"
+"$root/scripts/build.sh" btfkit
 out=${BTFKIT_DEMO_DIR:-$root/demo}
 btfkit="$root/build/btfkit"
 rm -rf "$out/session"

@@ -12,38 +12,13 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
+using btfkit::test::TempDir;
+
 namespace {
-
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = fs::temp_directory_path() / ("btfkit-test-atomic-" + std::to_string(::getpid()) + "-" +
-                                         std::to_string(counter++) + "-" + std::to_string(std::random_device{}()));
-    fs::create_directories(path_);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
-  std::vector<std::string> entries() const {
-    std::vector<std::string> names;
-    for (const auto& entry : fs::directory_iterator(path_)) names.push_back(entry.path().filename().string());
-    std::sort(names.begin(), names.end());
-    return names;
-  }
-
- private:
-  fs::path path_;
-};
 
 void write_plain(const fs::path& path, const std::string& contents) {
   std::ofstream(path, std::ios::binary) << contents;
@@ -139,7 +114,7 @@ TEST_CASE("atomic writing reports file errors with the path", "[atomic_file][err
     CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains("No such file or directory"));
   }
   CHECK_THROWS_AS(btfkit::fsync_path(dir / "missing"), btfkit::FileError);
-  CHECK_NOTHROW(btfkit::fsync_path(dir.path()));  // directories can be fsynced too
+  CHECK_NOTHROW(btfkit::fsync_path(dir.path));  // directories can be fsynced too
 
   const fs::path missing = dir / "missing.txt";
   try {
@@ -149,5 +124,5 @@ TEST_CASE("atomic writing reports file errors with the path", "[atomic_file][err
     CHECK(e.file() == missing);
     CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains(missing.string()));
   }
-  CHECK_THROWS_AS(btfkit::read_file(dir.path()), btfkit::FileError);  // a directory is not a file
+  CHECK_THROWS_AS(btfkit::read_file(dir.path), btfkit::FileError);  // a directory is not a file
 }

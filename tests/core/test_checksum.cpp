@@ -9,33 +9,11 @@
 
 #include "core/checksum.hpp"
 #include "core/error.hpp"
+#include "support/temp_dir.hpp"
 
 namespace fs = std::filesystem;
 
-namespace {
-
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = fs::temp_directory_path() / ("btfkit-test-checksum-" + std::to_string(::getpid()) + "-" +
-                                         std::to_string(counter++) + "-" + std::to_string(std::random_device{}()));
-    fs::create_directories(path_);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
-
-}  // namespace
+using btfkit::test::TempDir;
 
 TEST_CASE("sha256_hex matches the FIPS 180-2 test vectors", "[checksum]") {
   CHECK(btfkit::sha256_hex("abc") == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
@@ -73,5 +51,5 @@ TEST_CASE("sha256_file throws FileError naming the file", "[checksum][errors]") 
     CHECK(e.file() == missing);
     CHECK_THAT(std::string(e.what()), Catch::Matchers::Contains(missing.string()));
   }
-  CHECK_THROWS_AS(btfkit::sha256_file(dir.path()), btfkit::FileError);  // reading a directory fails
+  CHECK_THROWS_AS(btfkit::sha256_file(dir.path), btfkit::FileError);  // reading a directory fails
 }

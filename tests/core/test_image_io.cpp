@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/error.hpp"
+#include "support/temp_dir.hpp"
 #include "core/image.hpp"
 
 using btfkit::Image;
@@ -25,27 +26,9 @@ using btfkit::load_image;
 using btfkit::save_image;
 namespace fs = std::filesystem;
 
+using btfkit::test::TempDir;
+
 namespace {
-
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = fs::temp_directory_path() / ("btfkit-test-image-" + std::to_string(::getpid()) + "-" +
-                                         std::to_string(counter++) + "-" + std::to_string(std::random_device{}()));
-    fs::create_directories(path_);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  ~TempDir() {
-    std::error_code ignored;
-    fs::remove_all(path_, ignored);
-  }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
 
 // Uniform values in [0, 1] including both ends exactly; odd sizes catch stride mistakes.
 Image noise_image(int w, int h, int c, unsigned seed = 1) {

@@ -27,10 +27,11 @@ TEST_CASE("sim config: JSON round trip keeps every setting", "[sim][config]") {
 }
 
 TEST_CASE("sim config: absent fields keep their defaults", "[sim][config]") {
+  const SimConfig defaults;
   SimConfig c;
   update_from_json(c, nlohmann::json::parse(R"({"camera": {"width": 800}, "material": "cloth"})"));
   CHECK(c.camera.width == 800);
-  CHECK(c.camera.height == SimConfig{}.camera.height);
+  CHECK(c.camera.height == defaults.camera.height);
   CHECK(c.material.name == "cloth");
   CHECK(c.frame_count() == 12 * 24);
 }
@@ -43,10 +44,10 @@ TEST_CASE("sim config: typos and bad values are named", "[sim][config]") {
                     Contains("views.count"));
   CHECK_THROWS_WITH(update_from_json(c, nlohmann::json::parse(R"({"sensor": {"transfer": "gamma"}})")),
                     Contains("sensor.transfer"));
-  SimConfig bad;
-  bad.sensor.bit_depth = 12;
-  CHECK_THROWS_WITH(bad.validate(), Contains("bit_depth"));
-  bad = SimConfig{};
-  bad.material.name = "velvet";
-  CHECK_THROWS_WITH(bad.validate(), Contains("unknown material 'velvet'"));
+  SimConfig bad_depth;
+  bad_depth.sensor.bit_depth = 12;
+  CHECK_THROWS_WITH(bad_depth.validate(), Contains("bit_depth"));
+  SimConfig bad_material;
+  bad_material.material.name = "velvet";
+  CHECK_THROWS_WITH(bad_material.validate(), Contains("unknown material 'velvet'"));
 }
