@@ -27,6 +27,7 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(apriltag REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Ceres REQUIRED)
 
 # One static library per module; the include root is the repository root, so
 # code says #include "core/direction.hpp".
@@ -40,11 +41,12 @@ endfunction()
 
 btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
                         OpenSSL::Crypto Threads::Threads)
+btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres)
 btfkit_module(sim DEPS btfkit_core apriltag::apriltag apriltag::apriltag-utils)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(btfkit ${cli_sources})
-target_link_libraries(btfkit PRIVATE btfkit_sim btfkit_core CLI11::CLI11)
+target_link_libraries(btfkit PRIVATE btfkit_rectify btfkit_sim btfkit_core CLI11::CLI11)
 
 if(BTFKIT_BUILD_TESTS)
   enable_testing()

@@ -15,7 +15,7 @@
 #include "core/image.hpp"
 #include "core/session.hpp"
 #include "sim/sim_capture.hpp"
-#include "sim/sim_fixture.hpp"
+#include "support/sim_fixture.hpp"
 
 using namespace btfkit;
 

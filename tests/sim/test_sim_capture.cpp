@@ -9,7 +9,7 @@
 #include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "sim/sim_capture.hpp"
-#include "sim/sim_fixture.hpp"
+#include "support/sim_fixture.hpp"
 
 using namespace btfkit;
 namespace fs = std::filesystem;

@@ -1,4 +1,4 @@
-#include "sim/sim_fixture.hpp"
+#include "support/sim_fixture.hpp"
 
 namespace btfkit::test {
 

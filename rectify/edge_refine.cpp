@@ -1,0 +1,186 @@
+#include "rectify/edge_refine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+
+namespace btfkit::rectify {
+namespace {
+
+using Eigen::Vector2d;
+using Eigen::Vector3d;
+
+float sample(const Image& g, double x, double y) {
+  const int i = int(std::floor(x)), j = int(std::floor(y));
+  const float tx = float(x - i), ty = float(y - j);
+  const float* row0 = &g.pixels[size_t(j) * g.width + i];
+  const float* row1 = row0 + g.width;
+  return (row0[0] * (1 - tx) + row0[1] * tx) * (1 - ty) + (row1[0] * (1 - tx) + row1[1] * tx) * ty;
+}
+
+// Homography from tag coordinates ((-1,1), (1,1), (1,-1), (-1,-1)) to the four corners.
+Eigen::Matrix3d square_to_quad(const std::array<Vector2d, 4>& c) {
+  static const double tag[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
+  Eigen::Matrix<double, 8, 9> A;
+  for (int k = 0; k < 4; ++k) {
+    const double u = tag[k][0], v = tag[k][1], x = c[size_t(k)].x(), y = c[size_t(k)].y();
+    A.row(2 * k) << u, v, 1, 0, 0, 0, -x * u, -x * v, -x;
+    A.row(2 * k + 1) << 0, 0, 0, u, v, 1, -y * u, -y * v, -y;
+  }
+  Eigen::JacobiSVD<Eigen::Matrix<double, 8, 9>> svd(A, Eigen::ComputeFullV);
+  const Eigen::Matrix<double, 9, 1> h = svd.matrixV().col(8);
+  Eigen::Matrix3d H;
+  H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
+  return H;
+}
+
+Vector2d apply(const Eigen::Matrix3d& H, const Vector2d& p) {
+  const Vector3d q = H * Vector3d(p.x(), p.y(), 1);
+  return q.head<2>() / q.z();
+}
+
+// Fits v(s) = a + b Phi((s - e) / w) to a profile across an edge (Gauss-Newton on a, b, e, w);
+// returns e, the edge position along the profile, if the fit is sound.
+std::optional<double> fit_edge(const std::vector<double>& s, const std::vector<double>& v, double range) {
+  const size_t n = s.size();
+  double a = v.front(), b = v.back() - v.front(), e = 0, w = 0.7;
+  if (std::abs(b) < 1e-6) return std::nullopt;
+  for (int it = 0; it < 12; ++it) {
+    Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
+    for (size_t k = 0; k < n; ++k) {
+      const double z = (s[k] - e) / w;
+      const double phi = 0.5 * std::erfc(-z / std::sqrt(2.0));
+      const double pdf = std::exp(-0.5 * z * z) / std::sqrt(2 * 3.14159265358979323846);
+      const double r = a + b * phi - v[k];
+      const Eigen::Vector4d J(1, phi, -b * pdf / w, -b * pdf * z / w);
+      JtJ += J * J.transpose();
+      Jtr += J * r;
+    }
+    JtJ.diagonal() *= 1.0 + 1e-6;
+    const Eigen::Vector4d step = JtJ.ldlt().solve(-Jtr);
+    if (!step.allFinite()) return std::nullopt;
+    a += step(0), b += step(1), e += step(2), w += step(3);
+    w = std::clamp(w, 0.2, range);
+    if (std::abs(step(2)) < 1e-5) break;
+  }
+  if (!std::isfinite(e) || std::abs(e) > 0.5 * range) return std::nullopt;
+  return e;
+}
+
+struct Line {  // n . p = d, |n| = 1
+  Vector2d n;
+  double d;
+};
+
+// Total least squares line through points, one pass of outlier rejection at 3 robust sigmas.
+std::optional<Line> fit_line(std::vector<Vector2d> pts, double& rms) {
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pts.size() < 5) return std::nullopt;
+    Vector2d mean = Vector2d::Zero();
+    for (const auto& p : pts) mean += p;
+    mean /= double(pts.size());
+    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+    for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
+    const Vector2d n = es.eigenvectors().col(0);
+    const Line line{n, n.dot(mean)};
+    std::vector<double> dist;
+    for (const auto& p : pts) dist.push_back(std::abs(n.dot(p) - line.d));
+    double sq = 0;
+    for (double d : dist) sq += d * d;
+    rms = std::sqrt(sq / double(dist.size()));
+    if (pass == 1) return line;
+    std::vector<double> sorted = dist;
+    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+    const double limit = std::max(3 * 1.4826 * sorted[sorted.size() / 2], 0.02);
+    std::vector<Vector2d> kept;
+    for (size_t k = 0; k < pts.size(); ++k)
+      if (dist[k] <= limit) kept.push_back(pts[k]);
+    pts.swap(kept);
+  }
+  return std::nullopt;
+}
+
+std::optional<Vector2d> intersect(const Line& a, const Line& b) {
+  Eigen::Matrix2d M;
+  M << a.n.transpose(), b.n.transpose();
+  if (std::abs(M.determinant()) < 1e-9) return std::nullopt;
+  return M.inverse() * Eigen::Vector2d(a.d, b.d);
+}
+
+}  // namespace
+
+Vector2d undistort_pixel(const CameraModel* camera, const Vector2d& px) {
+  if (!camera || camera->distortion.is_zero()) return px;
+  return camera->pixel_from_normalized(camera->undistort(camera->normalized_from_pixel(px)));
+}
+
+Vector2d distort_pixel(const CameraModel* camera, const Vector2d& px) {
+  if (!camera || camera->distortion.is_zero()) return px;
+  return camera->pixel_from_normalized(camera->distort(camera->normalized_from_pixel(px)));
+}
+
+std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array<Vector2d, 4>& start,
+                                             int width_at_border, const CameraModel* camera,
+                                             const EdgeRefineOptions& o) {
+  static const double tag[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
+  std::array<Vector2d, 4> corners = start;
+  RefinedTag out;
+  for (int iteration = 0; iteration < o.iterations; ++iteration) {
+    const Eigen::Matrix3d H = square_to_quad(corners);
+    std::array<Line, 4> lines;
+    out.edge_points = 0;
+    double rms_sum = 0;
+    for (int e = 0; e < 4; ++e) {
+      const Vector2d t0(tag[e][0], tag[e][1]), t1(tag[(e + 1) % 4][0], tag[(e + 1) % 4][1]);
+      const Vector2d mid = 0.5 * (t0 + t1);  // also the outward normal in tag coordinates
+      std::vector<Vector2d> edge_points;
+      for (int k = 0; k < o.points_per_edge; ++k) {
+        const double f = o.edge_margin + (1 - 2 * o.edge_margin) * (k + 0.5) / o.points_per_edge;
+        const Vector2d q = t0 + f * (t1 - t0);
+        const Vector2d p = apply(H, q);
+        // One cell outwards: the black border is one cell wide inside, the white one outside.
+        const Vector2d p_out = apply(H, q + mid * (2.0 / width_at_border));
+        const Vector2d tangent = (apply(H, q + 0.01 * (t1 - t0)) - p).normalized();
+        Vector2d n(-tangent.y(), tangent.x());
+        if (n.dot(p_out - p) < 0) n = -n;
+        const double cell = std::abs(n.dot(p_out - p));
+        const double range = 0.45 * cell;
+        if (range < 1.0) continue;  // too small to measure reliably
+        const Vector2d lo = p - range * n, hi = p + range * n;
+        if (std::min({lo.x(), hi.x(), lo.y(), hi.y()}) < 1 ||
+            std::max(lo.x(), hi.x()) > grey.width - 2 || std::max(lo.y(), hi.y()) > grey.height - 2)
+          continue;
+        const int samples = std::max(16, int(std::ceil(2 * range / 0.1)));
+        std::vector<double> s(size_t(samples + 1)), v(size_t(samples + 1));
+        for (int m = 0; m <= samples; ++m) {
+          s[size_t(m)] = -range + 2 * range * m / samples;
+          const Vector2d x = p + s[size_t(m)] * n;
+          v[size_t(m)] = sample(grey, x.x(), x.y());
+        }
+        if (const auto edge = fit_edge(s, v, range)) edge_points.push_back(undistort_pixel(camera, p + *edge * n));
+      }
+      double rms = 0;
+      const auto line = fit_line(edge_points, rms);
+      if (!line) return std::nullopt;
+      lines[size_t(e)] = *line;
+      out.edge_points += int(edge_points.size());
+      rms_sum += rms * rms;
+    }
+    out.line_rms_px = std::sqrt(rms_sum / 4);
+    // Corner k joins edge k-1 (from corner k-1 to k) and edge k (from k to k+1).
+    for (int k = 0; k < 4; ++k) {
+      const auto c = intersect(lines[size_t((k + 3) % 4)], lines[size_t(k)]);
+      if (!c) return std::nullopt;
+      out.corners_undistorted[size_t(k)] = *c;
+      out.corners[size_t(k)] = distort_pixel(camera, *c);
+    }
+    corners = out.corners;
+  }
+  return out;
+}
+
+}  // namespace btfkit::rectify

@@ -1,0 +1,50 @@
+#pragma once
+// The plane-to-image homography from board correspondences: normalised DLT, a tag-level
+// consensus that drops wrongly identified tags, and a Ceres refinement of the one-sided
+// reprojection error in the (distorted) image. The board's coordinates are exact, so all the
+// error is in the image, where it is measured.
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/camera_model.hpp"
+
+namespace btfkit::rectify {
+
+struct Correspondence {
+  Eigen::Vector2d board_mm;           // exact, sample frame (z = 0)
+  Eigen::Vector2d pixel;              // measured, distorted pixels
+  Eigen::Vector2d pixel_undistorted;  // the same, undistorted (equal without a camera model)
+  int tag_id = 0;
+};
+
+// Normalised DLT (Hartley): board mm -> undistorted pixels, H(2,2) = 1. `condition`, if given,
+// receives the ratio of the largest to the second-smallest singular value of the normalised
+// design matrix (large = badly conditioned, e.g. nearly collinear points).
+Eigen::Matrix3d fit_homography_dlt(const std::vector<Correspondence>& c, double* condition = nullptr);
+
+struct RobustFit {
+  Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
+  std::vector<int> inlier_tags, outlier_tags;
+};
+// Consensus over tags: every pair of tags (up to 300 pairs) proposes a homography; the one that
+// most tags agree with (all four corners within `threshold_px`) wins and is refitted on them.
+RobustFit fit_homography_robust(const std::vector<Correspondence>& c, double threshold_px);
+
+// Board point -> distorted pixel through H and the camera's distortion (none without a camera).
+Eigen::Vector2d project_board_point(const Eigen::Matrix3d& H, const CameraModel* camera,
+                                    const Eigen::Vector2d& mm);
+// RMS over correspondences of |project(X) - pixel| in distorted pixels.
+double reprojection_rms(const Eigen::Matrix3d& H, const CameraModel* camera,
+                        const std::vector<Correspondence>& c);
+
+struct HomographyRefineOptions {
+  double huber_px = 0.3;   // robust loss scale: residuals beyond it count linearly
+  int max_iterations = 50;
+};
+// Ceres (Levenberg-Marquardt, automatic derivatives): minimises the robust sum of squared
+// distances in the distorted image. Returns H with H(2,2) = 1.
+Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H, const std::vector<Correspondence>& c,
+                                  const CameraModel* camera, const HomographyRefineOptions& o = {});
+
+}  // namespace btfkit::rectify

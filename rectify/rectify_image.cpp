@@ -1,0 +1,227 @@
+#include "rectify/rectify_image.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "core/error.hpp"
+
+namespace btfkit::rectify {
+namespace {
+
+using Eigen::Vector2d;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+double cross(const Vector2d& o, const Vector2d& a, const Vector2d& b) {
+  return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+}
+
+// Convex hull, counter-clockwise (Andrew's monotone chain).
+std::vector<Vector2d> hull(std::vector<Vector2d> p) {
+  std::sort(p.begin(), p.end(), [](const Vector2d& a, const Vector2d& b) {
+    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
+  });
+  if (p.size() < 3) return p;
+  std::vector<Vector2d> h(2 * p.size());
+  size_t k = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && cross(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
+    h[k++] = p[i - 1];
+  }
+  h.resize(k - 1);
+  return h;
+}
+
+double area(const std::vector<Vector2d>& poly) {
+  double a = 0;
+  for (size_t i = 0; i < poly.size(); ++i) a += cross(Vector2d::Zero(), poly[i], poly[(i + 1) % poly.size()]);
+  return 0.5 * a;
+}
+
+bool inside(const std::vector<Vector2d>& ccw, const Vector2d& q) {
+  if (ccw.size() < 3) return false;
+  for (size_t i = 0; i < ccw.size(); ++i)
+    if (cross(ccw[i], ccw[(i + 1) % ccw.size()], q) < -1e-9) return false;
+  return true;
+}
+
+}  // namespace
+
+Image luminance(const Image& photo) {
+  if (photo.channels == 1) return photo;
+  Image g(photo.width, photo.height, 1);
+  const size_t n = size_t(photo.width) * photo.height;
+  const int C = photo.channels;
+  for (size_t k = 0; k < n; ++k) {
+    const float* p = &photo.pixels[k * C];
+    g.pixels[k] = C >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
+  }
+  return g;
+}
+
+GreyU8 detector_input(const Image& grey) {
+  // 99.9th percentile from a histogram: a few specular or hot pixels do not set the scale.
+  constexpr int kBins = 4096;
+  std::vector<size_t> hist(kBins, 0);
+  float peak = 0;
+  for (float v : grey.pixels) peak = std::max(peak, v);
+  if (peak <= 0) peak = 1;
+  for (float v : grey.pixels) ++hist[size_t(std::clamp(int(v / peak * (kBins - 1)), 0, kBins - 1))];
+  const size_t target = size_t(0.999 * double(grey.pixels.size()));
+  size_t count = 0;
+  int bin = kBins - 1;
+  for (int b = 0; b < kBins; ++b) {
+    count += hist[size_t(b)];
+    if (count >= target) {
+      bin = b;
+      break;
+    }
+  }
+  const float scale = 255.0f / std::max(1e-12f, peak * float(bin + 1) / kBins);
+  GreyU8 out;
+  out.width = grey.width;
+  out.height = grey.height;
+  out.pixels.resize(grey.pixels.size());
+  for (size_t k = 0; k < grey.pixels.size(); ++k)
+    out.pixels[k] = static_cast<unsigned char>(std::clamp(grey.pixels[k] * scale + 0.5f, 0.0f, 255.0f));
+  return out;
+}
+
+Rectifier::Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options)
+    : board_(std::move(board)), camera_(std::move(camera)), frame_(frame), options_(options),
+      detector_(board_.family, options_.detector) {
+  board_.validate();
+  if (camera_) camera_->validate();
+  if (frame_.width() < 1 || frame_.height() < 1) throw Error("texture frame is empty");
+}
+
+RectifiedImage Rectifier::rectify(const Image& photo) {
+  RectifiedImage out;
+  ImageQuality& q = out.quality;
+  const CameraModel* cam = camera_ ? &*camera_ : nullptr;
+  if (camera_ && (photo.width != camera_->width || photo.height != camera_->height)) {
+    q.reason = "image is " + std::to_string(photo.width) + "x" + std::to_string(photo.height) +
+               " but the camera model is " + std::to_string(camera_->width) + "x" +
+               std::to_string(camera_->height);
+    return out;
+  }
+  auto t = Clock::now();
+  const Image grey = luminance(photo);
+  const std::vector<TagDetection> found = detector_.detect(detector_input(grey));
+  out.times.detect_s = seconds_since(t);
+  q.tags_detected = int(found.size());
+
+  // Which detections to use: known ids, decoded confidently, seen once.
+  t = Clock::now();
+  std::map<int, int> seen;
+  for (const auto& d : found) ++seen[d.id];
+  std::vector<Correspondence> corr;
+  for (const auto& d : found) {
+    const BoardTag* tag = board_.find_tag(d.id);
+    if (!tag) {
+      q.rejected_tags.push_back({d.id, "not on the board"});
+      continue;
+    }
+    if (seen[d.id] > 1) {
+      q.rejected_tags.push_back({d.id, "detected " + std::to_string(seen[d.id]) + " times"});
+      continue;
+    }
+    if (!detector_.accept(d)) {
+      q.rejected_tags.push_back({d.id, "weak decode (hamming " + std::to_string(d.hamming) +
+                                           ", margin " + std::to_string(int(d.decision_margin)) + ")"});
+      continue;
+    }
+    std::array<Vector2d, 4> px = d.corners, px_u;
+    for (int k = 0; k < 4; ++k) px_u[size_t(k)] = undistort_pixel(cam, px[size_t(k)]);
+    if (options_.refine_corners) {
+      const auto refined = refine_tag_corners(grey, d.corners, detector_.width_at_border(), cam, options_.edges);
+      if (!refined) {
+        q.rejected_tags.push_back({d.id, "edges could not be measured"});
+        continue;
+      }
+      px = refined->corners;
+      px_u = refined->corners_undistorted;
+    }
+    for (int k = 0; k < 4; ++k) corr.push_back({tag->corners_mm[size_t(k)], px[size_t(k)], px_u[size_t(k)], d.id});
+  }
+  const int usable = int(corr.size() / 4);
+  auto too_few = [&](int n) {
+    q.reason = "only " + std::to_string(n) + " usable tag" + (n == 1 ? "" : "s") + " of " +
+               std::to_string(board_.tags.size()) + " (minimum " + std::to_string(options_.min_tags) + ")";
+  };
+  if (usable < std::max(options_.min_tags, 2)) {
+    too_few(usable);
+    q.tags_used = usable;
+    out.times.refine_s = seconds_since(t);
+    return out;
+  }
+
+  // Homography: consensus over tags, normalised DLT, then the refinement in the image.
+  const RobustFit fit = fit_homography_robust(corr, options_.outlier_threshold_px);
+  for (int id : fit.outlier_tags) q.rejected_tags.push_back({id, "disagrees with the other tags (mis-identified?)"});
+  const std::set<int> inliers(fit.inlier_tags.begin(), fit.inlier_tags.end());
+  std::vector<Correspondence> used;
+  for (const auto& c : corr)
+    if (inliers.count(c.tag_id)) used.push_back(c);
+  q.tags_used = int(used.size() / 4);
+  if (q.tags_used < options_.min_tags) {
+    too_few(q.tags_used);
+    out.times.refine_s = seconds_since(t);
+    return out;
+  }
+  Eigen::Matrix3d H = fit_homography_dlt(used, &q.condition);
+  q.rms_dlt_px = reprojection_rms(H, cam, used);
+  if (options_.refine_homography) H = refine_homography(H, used, cam, options_.refine);
+  q.rms_px = reprojection_rms(H, cam, used);
+  out.homography = H;
+  out.corners = used;
+  out.times.refine_s = seconds_since(t);
+
+  // Geometry of what was used: does it surround the sample, how much of the board does it span.
+  std::vector<Vector2d> used_mm, all_mm;
+  for (const auto& c : used) used_mm.push_back(c.board_mm);
+  for (const auto& tag : board_.tags) all_mm.insert(all_mm.end(), tag.corners_mm.begin(), tag.corners_mm.end());
+  const auto used_hull = hull(used_mm);
+  q.coverage = area(used_hull) / area(hull(all_mm));
+  const RectMm& s = board_.sample;
+  for (const Vector2d& corner : {Vector2d(s.x0, s.y0), Vector2d(s.x1, s.y0), Vector2d(s.x1, s.y1), Vector2d(s.x0, s.y1)})
+    if (!inside(used_hull, corner)) {
+      q.reason = "the tags used do not surround the sample (extrapolation)";
+      return out;
+    }
+  if (!(q.rms_px <= options_.max_rms_px)) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "corner residual %.3f px exceeds %.3f px", q.rms_px, options_.max_rms_px);
+    q.reason = buf;
+    return out;
+  }
+
+  t = Clock::now();
+  WarpResult w = warp_to_texture(photo, H, cam, frame_, options_.warp);
+  out.times.warp_s = seconds_since(t);
+  q.valid_fraction = w.valid_fraction;
+  q.clipped_texels = w.clipped_texels;
+  if (w.valid_fraction < options_.min_valid_fraction) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "only %.0f%% of the texture is valid (minimum %.0f%%)",
+                  100 * w.valid_fraction, 100 * options_.min_valid_fraction);
+    q.reason = buf;
+    return out;
+  }
+  out.texture = std::move(w.texture);
+  out.mask = std::move(w.mask);
+  q.accepted = true;
+  return out;
+}
+
+}  // namespace btfkit::rectify

@@ -1,0 +1,87 @@
+#pragma once
+// One photo into the texture frame: detect the board's tags, measure their corners to sub-pixel
+// accuracy, fit and refine the homography, judge the result, warp.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/board.hpp"
+#include "core/camera_model.hpp"
+#include "core/image.hpp"
+#include "core/texture_frame.hpp"
+#include "rectify/edge_refine.hpp"
+#include "rectify/homography.hpp"
+#include "rectify/tag_detector.hpp"
+#include "rectify/warp.hpp"
+
+namespace btfkit::rectify {
+
+struct RectifyOptions {
+  DetectorOptions detector;
+  EdgeRefineOptions edges;
+  HomographyRefineOptions refine;
+  WarpOptions warp;
+  bool refine_corners = true;        // false: the detector's corners as they are
+  bool refine_homography = true;     // false: normalised DLT only
+  double outlier_threshold_px = 3;   // tag consensus: all four corners within this
+  int min_tags = 4;                  // fewer usable tags: rejected
+  double max_rms_px = 0.5;           // larger corner RMS after refinement: rejected
+  double min_valid_fraction = 0.5;   // less of the texture inside the photo: rejected
+};
+
+struct TagNote {
+  int id;
+  std::string why;  // why it was not used
+};
+
+struct ImageQuality {
+  bool accepted = false;
+  std::string reason;               // for a rejection; empty when accepted
+  int tags_detected = 0;
+  int tags_used = 0;
+  std::vector<TagNote> rejected_tags;
+  double rms_dlt_px = 0;            // corner RMS, normalised DLT (distorted pixels)
+  double rms_px = 0;                // corner RMS after refinement
+  double condition = 0;             // of the normalised DLT system
+  double coverage = 0;              // area of the used corners' hull / area of all tags' hull
+  double valid_fraction = 0;        // of the texture
+  long clipped_texels = 0;
+};
+
+struct StageTimes {
+  double detect_s = 0, refine_s = 0, warp_s = 0;
+};
+
+struct RectifiedImage {
+  ImageQuality quality;
+  Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();  // board mm -> undistorted px
+  std::vector<Correspondence> corners;                       // the ones used
+  Image texture, mask;                                       // empty when rejected
+  StageTimes times;
+};
+
+// Owns an apriltag detector: one per thread.
+class Rectifier {
+ public:
+  Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options);
+  // Never throws for what is in the photo: problems become a rejected verdict with its reason.
+  RectifiedImage rectify(const Image& photo);
+  const TextureFrame& frame() const { return frame_; }
+
+ private:
+  Board board_;
+  std::optional<CameraModel> camera_;
+  TextureFrame frame_;
+  RectifyOptions options_;
+  TagDetector detector_;
+};
+
+// Linear luminance (Rec. 709 weights) of an RGB image; a grey image is returned as it is.
+Image luminance(const Image& photo);
+// The detector's 8-bit input: linear values scaled so the 99.9th percentile maps to 255. No tone
+// curve: a blurred edge keeps its midpoint where the linear image has it.
+GreyU8 detector_input(const Image& grey);
+
+}  // namespace btfkit::rectify

@@ -1,0 +1,66 @@
+#pragma once
+// AprilTag detection with the apriltag library, reporting corners in btfkit's pixel-centre
+// convention (the library's origin is the corner of pixel (0,0): btfkit = apriltag - 0.5).
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace btfkit::rectify {
+
+struct DetectorOptions {
+  float decimate = 4;        // quad_decimate: 4 is ~17x faster than 1 at 12 MP; corners are
+                             // re-measured at full resolution afterwards (rectify/edge_refine)
+  float blur_sigma = 0;      // quad_sigma: Gaussian blur before quad detection (0 = none)
+  double sharpening = 0.25;  // decode_sharpening
+  int threads = 1;           // the detector's own threads
+  int max_hamming = 1;       // detections with more corrected bits are rejected
+  float min_decision_margin = 20;  // and those less certain than this
+};
+
+struct TagDetection {
+  int id = 0;
+  int hamming = 0;
+  float decision_margin = 0;
+  // Corners in pixel-centre coordinates, in the library's order (tag coordinates (-1,1), (1,1),
+  // (1,-1), (-1,-1)), as the board file lists them.
+  std::array<Eigen::Vector2d, 4> corners;
+};
+
+// A grey image for the detector: 8-bit, row-major, `stride` bytes per row.
+struct GreyU8 {
+  int width = 0, height = 0;
+  std::vector<unsigned char> pixels;
+};
+
+class TagDetector {
+ public:
+  // Throws btfkit::Error for an unknown family.
+  TagDetector(const std::string& family, const DetectorOptions& options);
+  ~TagDetector();
+  TagDetector(const TagDetector&) = delete;
+  TagDetector& operator=(const TagDetector&) = delete;
+
+  // All detections the library makes, unfiltered; see accept() for the option-based filter.
+  // Not thread-safe: use one detector per thread.
+  std::vector<TagDetection> detect(const GreyU8& image);
+  bool accept(const TagDetection& d) const {
+    return d.hamming <= options_.max_hamming && d.decision_margin >= options_.min_decision_margin;
+  }
+  const DetectorOptions& options() const { return options_; }
+  // Bitmap geometry of the family: cells across the detected square and the whole tag.
+  int width_at_border() const;
+  int total_width() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  DetectorOptions options_;
+};
+
+// Names of the families the library provides.
+std::vector<std::string> tag_family_names();
+
+}  // namespace btfkit::rectify
