@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
       {"ground-truth homography (the resampling floor)", 4, true, true, false, true},
   };
   std::printf("%zu frames of %s, %dx%d\n\n", s.frames.size(), argv[1], cam.width, cam.height);
-  std::printf("| method | corner error median (px) | corner p90 | homography error median (px) | max | texture PSNR median (dB) |\n|---|---|---|---|---|---|\n");
+  std::printf("| method | accepted | corner error median (px) | corner p90 | homography error median (px) | mean | max | texture PSNR median (dB) |\n|---|---|---|---|---|---|---|---|\n");
   for (const auto& v : variants) {
     RectifyOptions o;
     o.detector.decimate = v.decimate;
@@ -86,30 +86,28 @@ int main(int argc, char** argv) {
       RectifiedImage r = rect.rectify(photo);
       ++row.images;
       if (r.corners.empty()) continue;
-      if (v.opencv) {
-        r.homography = opencv_homography(r.corners);
-        r.texture = {};
-      }
       const FrameTruth& t = truth.frame(rec.frame);
-      if (v.true_h) {
-        r.homography = t.homography;
-        WarpResult w = warp_to_texture(photo, t.homography, &cam, frame, o.warp);
-        r.texture = std::move(w.texture);
-        r.mask = std::move(w.mask);
-      }
+      if (v.opencv) r.homography = opencv_homography(r.corners);
+      if (v.true_h) r.homography = t.homography;
+      // Every row's texture is warped the same way, whatever the verdict, so PSNRs compare.
+      WarpResult w = warp_to_texture(photo, r.homography, &cam, frame, o.warp);
+      r.texture = std::move(w.texture);
+      r.mask = std::move(w.mask);
       const Image ideal = load_image(truth.dir / t.texture_file);
       const TruthErrors e = compare_with_truth(r, t, cam, s.board.sample, &ideal);
       row.corners.insert(row.corners.end(), e.corner_errors_px.begin(), e.corner_errors_px.end());
       row.homography.push_back(e.homography_px);
-      if (!r.texture.empty()) row.psnr.push_back(e.texture_psnr_db);
+      row.psnr.push_back(e.texture_psnr_db);
       row.accepted += r.quality.accepted;
     }
     std::vector<double> c = row.corners;
     std::sort(c.begin(), c.end());
     const double p90 = c.empty() ? NAN : c[c.size() * 9 / 10];
-    std::printf("| %s | %.4f | %.4f | %.4f | %.4f | %s |\n", row.name.c_str(), median(row.corners), p90,
-                median(row.homography), row.homography.empty() ? NAN : *std::max_element(row.homography.begin(), row.homography.end()),
-                row.psnr.empty() ? "-" : std::to_string(median(row.psnr)).substr(0, 5).c_str());
+    double mean_h = 0;
+    for (double h : row.homography) mean_h += h / double(row.homography.size());
+    std::printf("| %s | %d/%d | %.4f | %.4f | %.4f | %.5f | %.4f | %s |\n", row.name.c_str(), row.accepted, row.images, median(row.corners), p90,
+                median(row.homography), mean_h, row.homography.empty() ? NAN : *std::max_element(row.homography.begin(), row.homography.end()),
+                std::to_string(median(row.psnr)).substr(0, 5).c_str());
   }
   return 0;
 }

@@ -13,5 +13,6 @@ struct Command {
 
 Command add_sim_command(CLI::App& app);
 Command add_info_command(CLI::App& app);
+Command add_rectify_command(CLI::App& app);
 
 }  // namespace btfkit::cli

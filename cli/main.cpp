@@ -9,6 +9,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "btfkit 0.1.0");
   const btfkit::cli::Command commands[] = {btfkit::cli::add_sim_command(app),
+                                           btfkit::cli::add_rectify_command(app),
                                            btfkit::cli::add_info_command(app)};
   if (argc < 2) {  // no subcommand: show what there is rather than a bare complaint
     std::fprintf(stderr, "%s", app.help().c_str());

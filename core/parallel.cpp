@@ -15,19 +15,24 @@ int resolve_thread_count(int threads) {
 }
 
 void parallel_for(std::size_t n, int threads, const std::function<void(std::size_t)>& item) {
+  parallel_for_workers(n, threads, [&](std::size_t i, int) { item(i); });
+}
+
+void parallel_for_workers(std::size_t n, int threads,
+                          const std::function<void(std::size_t, int)>& item) {
   const int workers = int(std::min<std::size_t>(std::size_t(resolve_thread_count(threads)), n));
   if (workers <= 1) {
-    for (std::size_t i = 0; i < n; ++i) item(i);
+    for (std::size_t i = 0; i < n; ++i) item(i, 0);
     return;
   }
   std::atomic<std::size_t> next{0};
   std::atomic<bool> failed{false};
   std::exception_ptr error;
   std::mutex error_mutex;
-  auto work = [&] {
+  auto work = [&](int worker) {
     for (std::size_t i; !failed && (i = next++) < n;) {
       try {
-        item(i);
+        item(i, worker);
       } catch (...) {
         std::lock_guard lock(error_mutex);
         if (!error) error = std::current_exception();
@@ -36,8 +41,8 @@ void parallel_for(std::size_t n, int threads, const std::function<void(std::size
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < workers; ++t) pool.emplace_back(work);
-  work();
+  for (int t = 1; t < workers; ++t) pool.emplace_back(work, t);
+  work(0);
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
 }

@@ -10,5 +10,9 @@ namespace btfkit {
 // threads <= 0 means std::thread::hardware_concurrency().
 int resolve_thread_count(int threads);
 void parallel_for(std::size_t n, int threads, const std::function<void(std::size_t)>& item);
+// The same, telling each call which worker (0 .. workers-1) runs it, for per-worker state.
+// Returns nothing; the number of workers is min(resolve_thread_count(threads), n).
+void parallel_for_workers(std::size_t n, int threads,
+                          const std::function<void(std::size_t item, int worker)>& item);
 
 }  // namespace btfkit

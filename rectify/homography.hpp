@@ -16,6 +16,7 @@ struct Correspondence {
   Eigen::Vector2d pixel;              // measured, distorted pixels
   Eigen::Vector2d pixel_undistorted;  // the same, undistorted (equal without a camera model)
   int tag_id = 0;
+  double sigma_px = 1;  // expected measurement error: scales the robust loss per point
 };
 
 // Normalised DLT (Hartley): board mm -> undistorted pixels, H(2,2) = 1. `condition`, if given,
@@ -39,11 +40,11 @@ double reprojection_rms(const Eigen::Matrix3d& H, const CameraModel* camera,
                         const std::vector<Correspondence>& c);
 
 struct HomographyRefineOptions {
-  double huber_px = 0.3;   // robust loss scale: residuals beyond it count linearly
+  double huber_sigmas = 3;  // robust loss scale, in standard deviations of each measurement
   int max_iterations = 50;
 };
-// Ceres (Levenberg-Marquardt, automatic derivatives): minimises the robust sum of squared
-// distances in the distorted image. Returns H with H(2,2) = 1.
+// Ceres (Levenberg-Marquardt, automatic derivatives): minimises the robust sum of squared,
+// whitened distances in the distorted image. Returns H with H(2,2) = 1.
 Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H, const std::vector<Correspondence>& c,
                                   const CameraModel* camera, const HomographyRefineOptions& o = {});
 

@@ -11,6 +11,7 @@ namespace {
 // distortion, minus the measured distorted pixel.
 struct ReprojectionCost {
   Eigen::Vector2d board, pixel;
+  double inv_sigma;
   const CameraModel* camera;
 
   template <typename T>
@@ -29,8 +30,8 @@ struct ReprojectionCost {
       u = xd * T(camera->fx) + T(camera->cx);
       v = yd * T(camera->fy) + T(camera->cy);
     }
-    r[0] = u - T(pixel.x());
-    r[1] = v - T(pixel.y());
+    r[0] = (u - T(pixel.x())) * T(inv_sigma);
+    r[1] = (v - T(pixel.y())) * T(inv_sigma);
     return true;
   }
 };
@@ -45,8 +46,8 @@ Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H0, const std::vector<C
   ceres::Problem problem;
   for (const auto& k : c) {
     auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 8>(
-        new ReprojectionCost{k.board_mm, k.pixel, camera});
-    problem.AddResidualBlock(cost, new ceres::HuberLoss(o.huber_px), h);
+        new ReprojectionCost{k.board_mm, k.pixel, 1 / k.sigma_px, camera});
+    problem.AddResidualBlock(cost, new ceres::HuberLoss(o.huber_sigmas), h);
   }
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::DENSE_QR;

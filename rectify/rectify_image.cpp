@@ -117,7 +117,18 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
   }
   auto t = Clock::now();
   const Image grey = luminance(photo);
-  const std::vector<TagDetection> found = detector_.detect(detector_input(grey));
+  const GreyU8 detector_image = detector_input(grey);
+  std::vector<TagDetection> found = detector_.detect(detector_image);
+  // apriltag 3.3.0 misses some tags at quad_decimate > 1 (axis-aligned ones especially): when
+  // board tags are missing, look again at half the decimation, down to 1, keeping the best.
+  auto known = [&](const std::vector<TagDetection>& f) {
+    return std::count_if(f.begin(), f.end(), [&](const TagDetection& d) { return board_.find_tag(d.id) != nullptr; });
+  };
+  for (float dec = options_.detector.decimate / 2; known(found) < long(board_.tags.size()) && dec >= 1; dec /= 2) {
+    std::vector<TagDetection> finer = detector_.detect(detector_image, dec);
+    if (known(finer) > known(found)) found.swap(finer);
+    if (dec == 1) break;
+  }
   out.times.detect_s = seconds_since(t);
   q.tags_detected = int(found.size());
 
@@ -143,6 +154,7 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
     }
     std::array<Vector2d, 4> px = d.corners, px_u;
     for (int k = 0; k < 4; ++k) px_u[size_t(k)] = undistort_pixel(cam, px[size_t(k)]);
+    double sigma = 0.1;  // the detector's corners scatter by about this (docs/rectify.md)
     if (options_.refine_corners) {
       const auto refined = refine_tag_corners(grey, d.corners, detector_.width_at_border(), cam, options_.edges);
       if (!refined) {
@@ -151,8 +163,10 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
       }
       px = refined->corners;
       px_u = refined->corners_undistorted;
+      sigma = 0.02;  // edge-refined corners
     }
-    for (int k = 0; k < 4; ++k) corr.push_back({tag->corners_mm[size_t(k)], px[size_t(k)], px_u[size_t(k)], d.id});
+    for (int k = 0; k < 4; ++k)
+      corr.push_back({tag->corners_mm[size_t(k)], px[size_t(k)], px_u[size_t(k)], d.id, sigma});
   }
   const int usable = int(corr.size() / 4);
   auto too_few = [&](int n) {
@@ -211,10 +225,10 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
   out.times.warp_s = seconds_since(t);
   q.valid_fraction = w.valid_fraction;
   q.clipped_texels = w.clipped_texels;
-  if (w.valid_fraction < options_.min_valid_fraction) {
+  if (w.inside_fraction < options_.min_inside_fraction) {
     char buf[96];
-    std::snprintf(buf, sizeof buf, "only %.0f%% of the texture is valid (minimum %.0f%%)",
-                  100 * w.valid_fraction, 100 * options_.min_valid_fraction);
+    std::snprintf(buf, sizeof buf, "only %.0f%% of the texture is inside the photo (minimum %.0f%%)",
+                  100 * w.inside_fraction, 100 * options_.min_inside_fraction);
     q.reason = buf;
     return out;
   }

@@ -28,7 +28,8 @@ struct RectifyOptions {
   double outlier_threshold_px = 3;   // tag consensus: all four corners within this
   int min_tags = 4;                  // fewer usable tags: rejected
   double max_rms_px = 0.5;           // larger corner RMS after refinement: rejected
-  double min_valid_fraction = 0.5;   // less of the texture inside the photo: rejected
+  double min_inside_fraction = 0.5;  // less of the texture inside the photo: rejected (clipped
+                                     // texels count as inside: they are masked, not a reason)
 };
 
 struct TagNote {
@@ -46,8 +47,8 @@ struct ImageQuality {
   double rms_px = 0;                // corner RMS after refinement
   double condition = 0;             // of the normalised DLT system
   double coverage = 0;              // area of the used corners' hull / area of all tags' hull
-  double valid_fraction = 0;        // of the texture
-  long clipped_texels = 0;
+  double valid_fraction = 0;        // of the texture: inside the photo and not clipped
+  long clipped_texels = 0;          // masked because the photo was saturated
 };
 
 struct StageTimes {

@@ -81,6 +81,11 @@ int TagDetector::width_at_border() const { return impl_->family->width_at_border
 int TagDetector::total_width() const { return impl_->family->total_width; }
 
 std::vector<TagDetection> TagDetector::detect(const GreyU8& image) {
+  return detect(image, options_.decimate);
+}
+
+std::vector<TagDetection> TagDetector::detect(const GreyU8& image, float decimate) {
+  impl_->detector->quad_decimate = std::max(1.0f, decimate);
   image_u8_t im{image.width, image.height, image.width,
                 const_cast<uint8_t*>(image.pixels.data())};
   zarray_t* found = apriltag_detector_detect(impl_->detector, &im);

@@ -46,6 +46,8 @@ class TagDetector {
   // All detections the library makes, unfiltered; see accept() for the option-based filter.
   // Not thread-safe: use one detector per thread.
   std::vector<TagDetection> detect(const GreyU8& image);
+  // The same at another quad_decimate than the options' (for a second, finer look).
+  std::vector<TagDetection> detect(const GreyU8& image, float decimate);
   bool accept(const TagDetection& d) const {
     return d.hamming <= options_.max_hamming && d.decision_margin >= options_.min_decision_margin;
   }

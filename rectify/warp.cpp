@@ -73,6 +73,7 @@ WarpResult warp_to_texture(const Image& photo, const Eigen::Matrix3d& H, const C
     }
   });
   out.valid_fraction = double(valid) / (double(W) * Ht);
+  out.inside_fraction = double(valid + clipped) / (double(W) * Ht);
   out.clipped_texels = clipped;
   return out;
 }

@@ -22,8 +22,9 @@ struct WarpOptions {
 struct WarpResult {
   Image texture;           // photo channels, linear float
   Image mask;              // 1 channel: 1 valid, 0 where the footprint left the photo or clipped
-  double valid_fraction = 0;
-  long clipped_texels = 0;  // invalid because the photo was saturated there
+  double valid_fraction = 0;   // texels marked valid
+  double inside_fraction = 0;  // texels whose footprint lies inside the photo (valid or clipped)
+  long clipped_texels = 0;     // inside, but invalid because the photo was saturated there
 };
 
 // H maps board mm to undistorted pixels; camera may be null (no distortion).

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/parallel.hpp"
+#include "sim/random.hpp"
 
 namespace btfkit::sim {
 
@@ -28,7 +29,12 @@ SampleSet::SampleSet(const Scene& scene, const Vector3d& eye, int width, int hei
       px.count = 0;
       for (int b = 0; b < s; ++b)
         for (int a = 0; a < s; ++a) {
-          const Vector3d d = ray(x, y, (a + 0.5) / s - 0.5, (b + 0.5) / s - 0.5);
+          // Jittered within each of the s x s strata: a regular grid would quantise an
+          // axis-aligned edge's coverage to 1/s and bias its position by up to 1/(2s) px.
+          const std::uint64_t key = hash_combine(hash_combine(std::uint64_t(x), std::uint64_t(y)),
+                                                 std::uint64_t(b * s + a));
+          const Vector3d d = ray(x, y, (a + uniform01(key)) / s - 0.5,
+                                 (b + uniform01(key ^ 0x632BE59BD9B4E019ull)) / s - 0.5);
           const auto hit = scene.trace(eye, d);
           if (!hit) continue;  // looks above the horizon: black
           const Vector3d& p = hit->point;

@@ -2,7 +2,8 @@
 // Image formation for the simulator, split at the one place that saves most work: everything that
 // depends on the view only (which surface point each sub-sample sees, its normal, reflectance and
 // the direction back to the eye) is found once per view (`SampleSet`); each light then only shades
-// those points. Anti-aliasing is s x s supersampling per pixel (a box filter).
+// those points. Anti-aliasing is s x s stratified, jittered supersampling per pixel (a box
+// filter); the jitter is a hash of the pixel, so renders are reproducible.
 //
 // Flat board sub-samples are summed per pixel, and shaded once at their centroid: irradiance from
 // a light hundreds of mm away varies negligibly across one pixel's footprint.

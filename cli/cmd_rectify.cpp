@@ -1,0 +1,190 @@
+// btfkit rectify: photos into the sample's texture frame, with a verdict on each.
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.hpp"
+#include "cli/format.hpp"
+#include "core/error.hpp"
+#include "core/json_io.hpp"
+#include "rectify/batch.hpp"
+
+namespace btfkit::cli {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+json options_json(const rectify::RectifyOptions& o) {
+  return {{"decimate", o.detector.decimate}, {"blur_sigma", o.detector.blur_sigma},
+          {"sharpening", o.detector.sharpening}, {"max_hamming", o.detector.max_hamming},
+          {"min_decision_margin", o.detector.min_decision_margin},
+          {"refine_corners", o.refine_corners}, {"refine_homography", o.refine_homography},
+          {"huber_sigmas", o.refine.huber_sigmas}, {"outlier_threshold_px", o.outlier_threshold_px},
+          {"min_tags", o.min_tags}, {"max_rms_px", o.max_rms_px},
+          {"min_inside_fraction", o.min_inside_fraction}, {"saturation", o.warp.saturation}};
+}
+
+void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t board_tags, bool truth) {
+  std::vector<double> rms, rms_dlt, h_err, c_err, psnr, used;
+  for (const auto& r : s.records) {
+    if (!r.accepted) continue;
+    rms.push_back(r.quality.rms_px);
+    rms_dlt.push_back(r.quality.rms_dlt_px);
+    used.push_back(r.quality.tags_used);
+    if (r.truth.is_object()) {
+      h_err.push_back(r.truth.value("homography_error_px", NAN));
+      c_err.push_back(r.truth.value("corner_error_median_px", NAN));
+      if (r.truth.contains("texture_psnr_db")) psnr.push_back(r.truth["texture_psnr_db"]);
+    }
+  }
+  const long done_now = s.total - s.skipped;
+  std::printf("btfkit rectify: %ld images -> %s: %ld accepted, %ld rejected", s.total, out.c_str(),
+              s.accepted, s.rejected);
+  if (s.skipped) std::printf(" (%ld done before, skipped)", s.skipped);
+  std::printf("; %s", format_duration(s.seconds).c_str());
+  if (done_now > 0) std::printf(", %.1f images/s", double(done_now) / s.seconds);
+  std::printf("\n");
+  if (!rms.empty()) {
+    std::printf("  corner RMS      median %.4f px after refinement (DLT alone %.4f px), max %.4f px\n",
+                median(rms), median(rms_dlt), *std::max_element(rms.begin(), rms.end()));
+    std::printf("  tags used       median %.0f of %zu\n", median(used), board_tags);
+  }
+  if (truth && !h_err.empty())
+    std::printf("  vs ground truth homography error median %.4f px (max %.4f), corner error median %.4f px, "
+                "texture PSNR median %.2f dB\n",
+                median(h_err), *std::max_element(h_err.begin(), h_err.end()), median(c_err), median(psnr));
+  int shown = 0;
+  for (const auto& r : s.records) {
+    if (r.accepted) continue;
+    if (shown++ == 10) {
+      std::printf("  ... and %ld more rejected (see records.jsonl)\n", s.rejected - 10);
+      break;
+    }
+    std::printf("  rejected        %s: %s\n", r.source.c_str(), r.reason.c_str());
+  }
+  long clipped = 0;
+  for (const auto& r : s.records) clipped += r.quality.clipped_texels;
+  if (clipped > 0) {
+    std::printf("  clipped         %ld texels masked where the photos were saturated\n", clipped);
+  }
+}
+
+json summary_json(const rectify::BatchSummary& s, const fs::path& out) {
+  json images = json::array();
+  for (const auto& r : s.records) {
+    json j = {{"index", r.index}, {"source", r.source}, {"verdict", r.accepted ? "accepted" : "rejected"},
+              {"reason", r.reason}, {"tags_used", r.quality.tags_used}, {"rms_px", r.quality.rms_px},
+              {"rms_dlt_px", r.quality.rms_dlt_px}, {"texture", r.texture}};
+    if (r.truth.is_object()) j["truth"] = r.truth;
+    images.push_back(j);
+  }
+  return {{"out", out.string()}, {"total", s.total}, {"accepted", s.accepted}, {"rejected", s.rejected},
+          {"skipped", s.skipped}, {"seconds", s.seconds},
+          {"stage_seconds", {{"detect", s.stage_seconds.detect_s}, {"refine", s.stage_seconds.refine_s},
+                             {"warp", s.stage_seconds.warp_s}}},
+          {"images", images}};
+}
+
+}  // namespace
+
+Command add_rectify_command(CLI::App& app) {
+  struct Options {
+    std::string session, images, board, camera, out, format = "exr";
+    double texels_per_mm = 0;
+    int size = 0, threads = 0;
+    bool force = false, json = false, quiet = false, no_refine = false;
+    rectify::RectifyOptions r;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand("rectify", "Rectify photos onto the sample's texture frame (AprilTag board)");
+  sub->add_option("SESSION_DIR", o->session, "Capture session to rectify (directions come from its records)");
+  sub->add_option("--images", o->images, "Instead of a session: a folder of photos, or a pattern like 'dir/*.jpg'");
+  sub->add_option("--board", o->board, "Board file (required with --images; a session has its own)")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--camera", o->camera, "Camera model JSON (intrinsics + distortion); a session has its own")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--out", o->out, "Rectified set directory (created, or continued on a re-run)")->required();
+  sub->add_option("--texels-per-mm", o->texels_per_mm, "Texture density (default 4)")->check(CLI::PositiveNumber);
+  sub->add_option("--size", o->size, "Texture width in texels instead (height follows the sample's aspect)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--format", o->format, "Texture files: exr (float, default), png or tiff (16-bit)")
+      ->check(CLI::IsMember({"exr", "png", "tiff"}));
+  sub->add_option("--decimate", o->r.detector.decimate, "AprilTag quad_decimate (default 4; corners are re-measured at full resolution)")
+      ->check(CLI::Range(1.0, 8.0));
+  sub->add_option("--blur", o->r.detector.blur_sigma, "AprilTag quad_sigma (default 0)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--sharpening", o->r.detector.sharpening, "AprilTag decode_sharpening (default 0.25)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--max-hamming", o->r.detector.max_hamming, "Reject tags with more corrected bits (default 1)")
+      ->check(CLI::Range(0, 3));
+  sub->add_option("--min-margin", o->r.detector.min_decision_margin, "Reject tags decoded less certainly (default 20)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--min-tags", o->r.min_tags, "Fewer usable tags: rejected (default 4)")->check(CLI::Range(2, 1000));
+  sub->add_option("--max-rms", o->r.max_rms_px, "Larger corner RMS (px) after refinement: rejected (default 0.5)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--min-inside", o->r.min_inside_fraction, "Less of the texture inside the photo: rejected (default 0.5)")
+      ->check(CLI::Range(0.0, 1.0));
+  sub->add_flag("--no-refine", o->no_refine, "Use the detector's corners and DLT only (for comparison)");
+  sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_flag("--force", o->force, "Start --out anew instead of continuing it");
+  sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
+  sub->add_flag("--quiet,-q", o->quiet, "No progress output");
+
+  return {sub, [o] {
+            if (o->session.empty() == o->images.empty())
+              throw Error("rectify: give either a SESSION_DIR or --images (see btfkit rectify --help)");
+            rectify::RectifiedSetHeader header;
+            std::vector<rectify::BatchInput> inputs;
+            std::optional<GroundTruth> truth;
+            if (!o->session.empty()) {
+              const Session s = read_session(o->session);
+              header.source_kind = "session";
+              header.source = o->session;
+              header.board = o->board.empty() ? s.board : load_board(o->board);
+              header.camera = s.header.cameras.at(0).model;
+              inputs = rectify::inputs_from_session(s);
+              if (s.has_ground_truth) truth = read_ground_truth(o->session);
+            } else {
+              if (o->board.empty()) throw Error("rectify: --images needs --board");
+              header.source_kind = "images";
+              header.source = o->images;
+              header.board = load_board(o->board);
+              inputs = rectify::inputs_from_images(o->images);
+            }
+            if (!o->camera.empty()) {
+              try {
+                header.camera = read_json_file(o->camera).get<CameraModel>();
+              } catch (const FileError&) {
+                throw;
+              } catch (const std::exception& e) {
+                throw FileError(o->camera, e.what());
+              }
+            }
+            const RectMm& sample = header.board.sample;
+            const double tpm = o->size > 0 ? o->size / sample.width() : (o->texels_per_mm > 0 ? o->texels_per_mm : 4.0);
+            header.texture = {sample, tpm};
+            header.texture_format = o->format;
+            if (o->no_refine) o->r.refine_corners = o->r.refine_homography = false;
+            header.options = options_json(o->r);
+            rectify::BatchOptions b;
+            b.threads = o->threads;
+            b.force = o->force;
+            b.progress.enabled = !o->quiet;
+            const auto summary = rectify::rectify_batch(inputs, header, o->out, o->r, b, truth ? &*truth : nullptr);
+            if (o->json)
+              std::printf("%s\n", summary_json(summary, o->out).dump(2).c_str());
+            else
+              print_summary(summary, o->out, header.board.tags.size(), truth.has_value());
+            return 0;
+          }};
+}
+
+}  // namespace btfkit::cli

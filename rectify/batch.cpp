@@ -1,0 +1,152 @@
+#include "rectify/batch.hpp"
+
+#include <fnmatch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+#include <mutex>
+
+#include "core/error.hpp"
+#include "core/parallel.hpp"
+#include "rectify/truth_check.hpp"
+
+namespace btfkit::rectify {
+namespace fs = std::filesystem;
+
+std::vector<BatchInput> inputs_from_session(const Session& s) {
+  std::vector<BatchInput> out;
+  for (const auto& rec : s.frames) {
+    BatchInput in;
+    in.index = rec.frame;
+    in.path = s.dir / rec.file;
+    in.source = rec.file;
+    in.load.transfer = s.header.camera(rec.camera).transfer;
+    in.view = rec.view;
+    in.light = rec.light;
+    in.view_dir = rec.view_dir;
+    in.light_dir = rec.light_dir;
+    in.exposure_us = rec.exposure_us;
+    in.gain = rec.gain;
+    out.push_back(in);
+  }
+  std::sort(out.begin(), out.end(), [](const BatchInput& a, const BatchInput& b) { return a.index < b.index; });
+  return out;
+}
+
+std::vector<BatchInput> inputs_from_images(const std::string& spec) {
+  static const std::vector<std::string> kExtensions = {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".exr"};
+  fs::path dir = spec, pattern;
+  if (!fs::is_directory(dir)) {
+    dir = fs::path(spec).parent_path();
+    pattern = fs::path(spec).filename();
+    if (dir.empty()) dir = ".";
+    if (pattern.string().find_first_of("*?[") == std::string::npos) {
+      if (!fs::exists(spec)) throw FileError(spec, "no such image, directory or pattern");
+    }
+  }
+  if (!fs::is_directory(dir)) throw FileError(dir, "not a directory");
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string name = e.path().filename().string();
+    if (!pattern.empty()) {
+      if (fnmatch(pattern.c_str(), name.c_str(), 0) != 0) continue;
+    } else {
+      std::string ext = e.path().extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+      if (std::find(kExtensions.begin(), kExtensions.end(), ext) == kExtensions.end()) continue;
+    }
+    files.push_back(e.path());
+  }
+  if (files.empty()) throw Error("no images found in '" + spec + "'");
+  std::sort(files.begin(), files.end());
+  std::vector<BatchInput> out;
+  for (size_t i = 0; i < files.size(); ++i) {
+    BatchInput in;
+    in.index = long(i);
+    in.path = files[i];
+    in.source = files[i].string();
+    out.push_back(in);
+  }
+  return out;
+}
+
+BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHeader header,
+                           const fs::path& out_dir, const RectifyOptions& options,
+                           const BatchOptions& batch, const GroundTruth* truth) {
+  const auto start = std::chrono::steady_clock::now();
+  RectifiedSetWriter writer(out_dir, header, batch.force);
+  std::vector<const BatchInput*> todo;
+  for (const auto& in : inputs)
+    if (!writer.done(in.index)) todo.push_back(&in);
+
+  BatchSummary summary;
+  summary.total = long(inputs.size());
+  summary.skipped = summary.total - long(todo.size());
+  summary.records = writer.existing();
+
+  const int threads = resolve_thread_count(batch.threads);
+  const int workers = std::max(1, std::min(threads, int(todo.size())));
+  RectifyOptions per_worker = options;
+  per_worker.detector.threads = std::max(1, threads / workers);
+  per_worker.warp.threads = per_worker.detector.threads;
+  std::vector<std::unique_ptr<Rectifier>> rectifiers(static_cast<size_t>(workers));
+  std::mutex mutex;
+  Progress progress("rectify", long(todo.size()), "images", batch.progress);
+  parallel_for_workers(todo.size(), workers, [&](size_t i, int w) {
+    if (!rectifiers[size_t(w)])
+      rectifiers[size_t(w)] = std::make_unique<Rectifier>(header.board, header.camera, header.texture, per_worker);
+    const BatchInput& in = *todo[i];
+    RectifiedRecord rec;
+    rec.index = in.index;
+    rec.source = in.source;
+    rec.view = in.view;
+    rec.light = in.light;
+    rec.view_dir = in.view_dir;
+    rec.light_dir = in.light_dir;
+    rec.exposure_us = in.exposure_us;
+    rec.gain = in.gain;
+    RectifiedImage r;
+    try {
+      const Image photo = load_image(in.path, in.load);
+      const auto t0 = std::chrono::steady_clock::now();
+      r = rectifiers[size_t(w)]->rectify(photo);
+      rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (truth && !r.corners.empty()) {
+        const FrameTruth& t = truth->frame(in.index);
+        const Image ideal = load_image(truth->dir / t.texture_file);
+        const TruthErrors e = compare_with_truth(r, t, truth->header.camera, header.board.sample, &ideal);
+        std::vector<double> c = e.corner_errors_px;
+        std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
+        rec.truth = {{"homography_error_px", e.homography_px},
+                     {"corner_error_median_px", c.empty() ? 0.0 : c[c.size() / 2]}};
+        if (!r.texture.empty()) rec.truth["texture_psnr_db"] = e.texture_psnr_db;
+      }
+    } catch (const std::exception& e) {  // an unreadable image is a verdict, not the end of the batch
+      r = RectifiedImage{};
+      r.quality.reason = std::string("cannot read image: ") + e.what();
+    }
+    rec.accepted = r.quality.accepted;
+    rec.reason = r.quality.reason;
+    rec.quality = r.quality;
+    rec.homography = r.homography;
+    rec = writer.write(rec, rec.accepted ? &r.texture : nullptr, rec.accepted ? &r.mask : nullptr);
+    {
+      std::lock_guard lock(mutex);
+      summary.records.push_back(rec);
+      summary.stage_seconds.detect_s += r.times.detect_s;
+      summary.stage_seconds.refine_s += r.times.refine_s;
+      summary.stage_seconds.warp_s += r.times.warp_s;
+    }
+    progress.advance();
+  });
+  progress.finish();
+  std::sort(summary.records.begin(), summary.records.end(),
+            [](const RectifiedRecord& a, const RectifiedRecord& b) { return a.index < b.index; });
+  for (const auto& r : summary.records) (r.accepted ? summary.accepted : summary.rejected)++;
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+}  // namespace btfkit::rectify

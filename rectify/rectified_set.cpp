@@ -1,0 +1,208 @@
+#include "rectify/rectified_set.hpp"
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+#include "core/json_io.hpp"
+#include "core/jsonl_appender.hpp"
+#include "core/session.hpp"
+
+namespace btfkit::rectify {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+constexpr const char* kManifest = "manifest.json";
+constexpr const char* kRecords = "records.jsonl";
+
+// What must match for a re-run to continue a directory.
+json identity(const RectifiedSetHeader& h) {
+  json j = h;
+  j.erase("created_utc");
+  j.erase("options");
+  return j;
+}
+
+template <typename T>
+json optional_json(const std::optional<T>& v) {
+  return v ? json(*v) : json(nullptr);
+}
+}  // namespace
+
+void to_json(json& j, const RectifiedSetHeader& h) {
+  j = {{"format", "btfkit-rectified"}, {"version", 1},
+       {"source_kind", h.source_kind},  {"source", h.source},
+       {"board", h.board},              {"texture_frame", h.texture},
+       {"camera", h.camera ? json(*h.camera) : json(nullptr)},
+       {"texture_format", h.texture_format},
+       {"options", h.options},          {"created_utc", h.created_utc}};
+}
+
+void from_json(const json& j, RectifiedSetHeader& h) {
+  const std::string ctx = "rectified set";
+  if (json_field<std::string>(j, "format", ctx) != "btfkit-rectified")
+    throw Error("rectified set: 'format' is not \"btfkit-rectified\"");
+  if (json_field<int>(j, "version", ctx) != 1) throw Error("rectified set: unsupported version");
+  h.source_kind = json_field<std::string>(j, "source_kind", ctx);
+  h.source = json_field<std::string>(j, "source", ctx);
+  h.board = json_field<Board>(j, "board", ctx);
+  h.texture = json_field<TextureFrame>(j, "texture_frame", ctx);
+  const json cam = json_field_or<json>(j, "camera", nullptr, ctx);
+  h.camera = cam.is_null() ? std::nullopt : std::optional<CameraModel>(cam.get<CameraModel>());
+  h.texture_format = json_field<std::string>(j, "texture_format", ctx);
+  h.options = json_field_or<json>(j, "options", json::object(), ctx);
+  h.created_utc = json_field_or<std::string>(j, "created_utc", "", ctx);
+}
+
+void to_json(json& j, const RectifiedRecord& r) {
+  const ImageQuality& q = r.quality;
+  json rejected = json::array();
+  for (const auto& t : q.rejected_tags) rejected.push_back({{"id", t.id}, {"why", t.why}});
+  j = {{"index", r.index},
+       {"source", r.source},
+       {"verdict", r.accepted ? "accepted" : "rejected"},
+       {"reason", r.reason},
+       {"texture", r.texture},
+       {"mask", r.mask},
+       {"tags_detected", q.tags_detected},
+       {"tags_used", q.tags_used},
+       {"rejected_tags", rejected},
+       {"rms_dlt_px", q.rms_dlt_px},
+       {"rms_px", q.rms_px},
+       {"condition", q.condition},
+       {"coverage", q.coverage},
+       {"valid_fraction", q.valid_fraction},
+       {"clipped_texels", q.clipped_texels},
+       {"homography", json_mat3(r.homography)},
+       {"view", optional_json(r.view)},
+       {"light", optional_json(r.light)},
+       {"view_dir", r.view_dir ? json_vec3(*r.view_dir) : json(nullptr)},
+       {"light_dir", r.light_dir ? json_vec3(*r.light_dir) : json(nullptr)},
+       {"exposure_us", optional_json(r.exposure_us)},
+       {"gain", optional_json(r.gain)},
+       {"truth", r.truth},
+       {"seconds", r.seconds}};
+}
+
+void from_json(const json& j, RectifiedRecord& r) {
+  const std::string ctx = "rectified record";
+  r.index = json_field<long>(j, "index", ctx);
+  r.source = json_field<std::string>(j, "source", ctx);
+  const std::string verdict = json_field<std::string>(j, "verdict", ctx);
+  if (verdict != "accepted" && verdict != "rejected")
+    throw Error(ctx + ": 'verdict' must be \"accepted\" or \"rejected\"");
+  r.accepted = verdict == "accepted";
+  r.reason = json_field<std::string>(j, "reason", ctx);
+  r.texture = json_field<std::string>(j, "texture", ctx);
+  r.mask = json_field<std::string>(j, "mask", ctx);
+  if (r.accepted && (r.texture.empty() || r.mask.empty()))
+    throw Error(ctx + ": an accepted record needs 'texture' and 'mask'");
+  ImageQuality& q = r.quality;
+  q.accepted = r.accepted;
+  q.reason = r.reason;
+  q.tags_detected = json_field<int>(j, "tags_detected", ctx);
+  q.tags_used = json_field<int>(j, "tags_used", ctx);
+  for (const auto& t : json_field<json>(j, "rejected_tags", ctx))
+    q.rejected_tags.push_back({json_field<int>(t, "id", ctx), json_field<std::string>(t, "why", ctx)});
+  q.rms_dlt_px = json_field<double>(j, "rms_dlt_px", ctx);
+  q.rms_px = json_field<double>(j, "rms_px", ctx);
+  q.condition = json_field<double>(j, "condition", ctx);
+  q.coverage = json_field<double>(j, "coverage", ctx);
+  q.valid_fraction = json_field<double>(j, "valid_fraction", ctx);
+  q.clipped_texels = json_field<long>(j, "clipped_texels", ctx);
+  const auto h = json_field<std::array<std::array<double, 3>, 3>>(j, "homography", ctx);
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) r.homography(a, b) = h[size_t(a)][size_t(b)];
+  auto opt_int = [&](const char* k) {
+    return j.contains(k) && !j[k].is_null() ? std::optional<int>(json_field<int>(j, k, ctx)) : std::nullopt;
+  };
+  auto opt_double = [&](const char* k) {
+    return j.contains(k) && !j[k].is_null() ? std::optional<double>(json_field<double>(j, k, ctx)) : std::nullopt;
+  };
+  auto opt_vec = [&](const char* k) {
+    return j.contains(k) && !j[k].is_null() ? std::optional<Eigen::Vector3d>(json_vec3_field(j, k, ctx)) : std::nullopt;
+  };
+  r.view = opt_int("view");
+  r.light = opt_int("light");
+  r.view_dir = opt_vec("view_dir");
+  r.light_dir = opt_vec("light_dir");
+  r.exposure_us = opt_double("exposure_us");
+  r.gain = opt_double("gain");
+  r.truth = json_field_or<json>(j, "truth", nullptr, ctx);
+  r.seconds = json_field_or<double>(j, "seconds", 0.0, ctx);
+}
+
+RectifiedSetWriter::RectifiedSetWriter(const fs::path& dir, RectifiedSetHeader header, bool force)
+    : dir_(dir), header_(std::move(header)) {
+  if (header_.created_utc.empty()) header_.created_utc = utc_timestamp();
+  const fs::path manifest = dir_ / kManifest;
+  if (fs::exists(manifest) && !force) {
+    const RectifiedSet previous = read_rectified_set(dir_, true);
+    if (identity(previous.header) != identity(header_))
+      throw FileError(dir_, "holds a rectified set made from another source or with other settings "
+                            "(board, texture frame, camera or format); use a new --out or --force");
+    existing_ = previous.records;
+    for (const auto& r : existing_) done_.insert(r.index);
+  } else {
+    if (force) {
+      std::error_code ec;
+      for (const char* part : {kManifest, kRecords, "textures", "masks"}) fs::remove_all(dir_ / part, ec);
+    }
+    std::error_code ec;
+    fs::create_directories(dir_ / "textures", ec);
+    fs::create_directories(dir_ / "masks", ec);
+    if (ec) throw FileError(dir_, "cannot create directory: " + ec.message());
+    write_json_file(manifest, json(header_));
+  }
+  records_ = std::make_unique<JsonlAppender>(dir_ / kRecords);
+}
+
+RectifiedSetWriter::~RectifiedSetWriter() = default;
+
+RectifiedRecord RectifiedSetWriter::write(RectifiedRecord record, const Image* texture, const Image* mask) {
+  if (record.accepted) {
+    if (!texture || !mask) throw Error("rectified set: an accepted image needs a texture and a mask");
+    char name[32];
+    std::snprintf(name, sizeof name, "%06ld", record.index);
+    record.texture = "textures/" + std::string(name) + "." + (header_.texture_format == "tiff" ? "tif" : header_.texture_format);
+    record.mask = "masks/" + std::string(name) + ".png";
+    ImageWriteOptions tex;
+    tex.depth = header_.texture_format == "exr" ? PixelDepth::Float : PixelDepth::U16;
+    tex.transfer = Transfer::Linear;
+    write_atomically(dir_ / record.texture, [&](const fs::path& tmp) { save_image(*texture, tmp, tex); });
+    ImageWriteOptions m;
+    m.depth = PixelDepth::U8;
+    m.transfer = Transfer::Linear;
+    write_atomically(dir_ / record.mask, [&](const fs::path& tmp) { save_image(*mask, tmp, m); });
+  }
+  records_->append(json(record));
+  return record;
+}
+
+RectifiedSet read_rectified_set(const fs::path& dir, bool check_files) {
+  RectifiedSet s;
+  s.dir = dir;
+  const fs::path manifest = dir / kManifest;
+  if (!fs::exists(manifest)) throw FileError(dir, "not a rectified set (no manifest.json)");
+  try {
+    s.header = read_json_file(manifest).get<RectifiedSetHeader>();
+  } catch (const FileError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw FileError(manifest, e.what());
+  }
+  const fs::path records = dir / kRecords;
+  if (!fs::exists(records)) return s;
+  std::set<long> seen;
+  for_each_jsonl_record(records, [&](long line_no, const json& j) {
+    RectifiedRecord r = j.get<RectifiedRecord>();
+    if (!seen.insert(r.index).second) throw Error("image " + std::to_string(r.index) + " is recorded twice");
+    if (check_files && r.accepted)
+      for (const auto& f : {r.texture, r.mask})
+        if (!fs::exists(dir / f))
+          throw FileError(dir / f, "missing (recorded at " + records.string() + ":" + std::to_string(line_no) + ")");
+    s.records.push_back(std::move(r));
+  });
+  return s;
+}
+
+}  // namespace btfkit::rectify

@@ -1,0 +1,94 @@
+#pragma once
+// The rectified set (docs/formats.md): what `btfkit rectify` writes and `btfkit build` reads.
+//   RECT_DIR/manifest.json   source, board, texture frame, camera, options (written once)
+//   RECT_DIR/records.jsonl   one record per input image, accepted or rejected, append-only
+//   RECT_DIR/textures/       rectified textures (EXR float by default)
+//   RECT_DIR/masks/          validity masks, 8-bit PNG, 255 = valid
+// Written like a session: each texture and mask is durable before its record is appended, so a
+// re-run can trust every record and skip what is done.
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "core/board.hpp"
+#include "core/camera_model.hpp"
+#include "core/image.hpp"
+#include "core/texture_frame.hpp"
+#include "rectify/rectify_image.hpp"
+
+namespace btfkit {
+class JsonlAppender;
+}
+
+namespace btfkit::rectify {
+
+struct RectifiedSetHeader {
+  std::string source_kind;  // "session" or "images"
+  std::string source;       // the session directory or the image directory / pattern, as given
+  Board board;
+  TextureFrame texture;
+  std::optional<CameraModel> camera;
+  std::string texture_format = "exr";  // exr, png (16-bit), tiff (16-bit)
+  nlohmann::json options = nlohmann::json::object();  // the rectification settings used
+  std::string created_utc;
+};
+
+struct RectifiedRecord {
+  long index = 0;              // session frame index, or position in the sorted image list
+  std::string source;          // the input image (relative to the session for sessions)
+  bool accepted = false;
+  std::string reason;          // why rejected; empty when accepted
+  std::string texture, mask;   // relative to RECT_DIR; empty when rejected
+  ImageQuality quality;
+  Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();  // board mm -> undistorted px
+  // From the session, when known.
+  std::optional<int> view, light;
+  std::optional<Eigen::Vector3d> view_dir, light_dir;
+  std::optional<double> exposure_us, gain;
+  nlohmann::json truth;  // errors against ground truth, for simulated sessions (else null)
+  double seconds = 0;    // time to rectify (decode excluded)
+};
+
+void to_json(nlohmann::json& j, const RectifiedSetHeader& h);
+void from_json(const nlohmann::json& j, RectifiedSetHeader& h);
+void to_json(nlohmann::json& j, const RectifiedRecord& r);
+void from_json(const nlohmann::json& j, RectifiedRecord& r);
+
+class RectifiedSetWriter {
+ public:
+  // Creates RECT_DIR, or continues one made with the same header (source, board, texture frame,
+  // camera, format); a different one is an error unless `force`, which starts it anew.
+  RectifiedSetWriter(const std::filesystem::path& dir, RectifiedSetHeader header, bool force);
+  ~RectifiedSetWriter();
+  // Indices already recorded (skipped on a re-run) and their records.
+  const std::vector<RectifiedRecord>& existing() const { return existing_; }
+  bool done(long index) const { return done_.count(index) > 0; }
+  // Stores texture and mask (for an accepted image) crash-safely, then appends the record.
+  // Thread-safe.
+  RectifiedRecord write(RectifiedRecord record, const Image* texture, const Image* mask);
+  const std::filesystem::path& dir() const { return dir_; }
+
+ private:
+  std::filesystem::path dir_;
+  RectifiedSetHeader header_;
+  std::vector<RectifiedRecord> existing_;
+  std::set<long> done_;
+  std::unique_ptr<JsonlAppender> records_;
+};
+
+struct RectifiedSet {
+  std::filesystem::path dir;
+  RectifiedSetHeader header;
+  std::vector<RectifiedRecord> records;  // in the order written
+};
+
+// Reads and validates; with check_files, every accepted record's texture and mask must exist.
+RectifiedSet read_rectified_set(const std::filesystem::path& dir, bool check_files = true);
+
+}  // namespace btfkit::rectify
