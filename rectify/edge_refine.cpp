@@ -12,12 +12,18 @@ namespace {
 using Eigen::Vector2d;
 using Eigen::Vector3d;
 
+// Bilinear luminance (Rec. 709) of a linear photo.
 float sample(const Image& g, double x, double y) {
   const int i = int(std::floor(x)), j = int(std::floor(y));
   const float tx = float(x - i), ty = float(y - j);
-  const float* row0 = &g.pixels[size_t(j) * g.width + i];
-  const float* row1 = row0 + g.width;
-  return (row0[0] * (1 - tx) + row0[1] * tx) * (1 - ty) + (row1[0] * (1 - tx) + row1[1] * tx) * ty;
+  const int C = g.channels;
+  auto lum = [&](size_t k) {
+    const float* p = &g.pixels[k * size_t(C)];
+    return C >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
+  };
+  const size_t k = size_t(j) * size_t(g.width) + size_t(i);
+  return (lum(k) * (1 - tx) + lum(k + 1) * tx) * (1 - ty) +
+         (lum(k + size_t(g.width)) * (1 - tx) + lum(k + size_t(g.width) + 1) * tx) * ty;
 }
 
 // Homography from tag coordinates ((-1,1), (1,1), (1,-1), (-1,-1)) to the four corners.
@@ -41,30 +47,33 @@ Vector2d apply(const Eigen::Matrix3d& H, const Vector2d& p) {
   return q.head<2>() / q.z();
 }
 
-// Fits v(s) = a + b Phi((s - e) / w) to a profile across an edge (Gauss-Newton on a, b, e, w);
-// returns e, the edge position along the profile, if the fit is sound.
+// Fits v(s) = a + b L((s - e) / w), L the logistic function, to a profile across an edge
+// (Gauss-Newton on a, b, e, w); returns e, the edge position along the profile, if the fit is
+// sound. Any symmetric edge model locates a symmetrically blurred step without bias; the
+// logistic costs one exp per sample.
 std::optional<double> fit_edge(const std::vector<double>& s, const std::vector<double>& v, double range) {
   const size_t n = s.size();
-  double a = v.front(), b = v.back() - v.front(), e = 0, w = 0.7;
+  double a = v.front(), b = v.back() - v.front(), e = 0, w = 0.5;
   if (std::abs(b) < 1e-6) return std::nullopt;
-  for (int it = 0; it < 12; ++it) {
+  for (int it = 0; it < 8; ++it) {
     Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
     Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
     for (size_t k = 0; k < n; ++k) {
       const double z = (s[k] - e) / w;
-      const double phi = 0.5 * std::erfc(-z / std::sqrt(2.0));
-      const double pdf = std::exp(-0.5 * z * z) / std::sqrt(2 * 3.14159265358979323846);
-      const double r = a + b * phi - v[k];
-      const Eigen::Vector4d J(1, phi, -b * pdf / w, -b * pdf * z / w);
-      JtJ += J * J.transpose();
+      const double l = 1 / (1 + std::exp(-z));
+      const double dl = l * (1 - l);
+      const double r = a + b * l - v[k];
+      const Eigen::Vector4d J(1, l, -b * dl / w, -b * dl * z / w);
+      JtJ.selfadjointView<Eigen::Lower>().rankUpdate(J);
       Jtr += J * r;
     }
+    JtJ = JtJ.selfadjointView<Eigen::Lower>();
     JtJ.diagonal() *= 1.0 + 1e-6;
     const Eigen::Vector4d step = JtJ.ldlt().solve(-Jtr);
     if (!step.allFinite()) return std::nullopt;
     a += step(0), b += step(1), e += step(2), w += step(3);
-    w = std::clamp(w, 0.2, range);
-    if (std::abs(step(2)) < 1e-5) break;
+    w = std::clamp(w, 0.1, range);
+    if (std::abs(step(2)) < 1e-4) break;  // 1e-4 px: far below the scatter of edge points
   }
   if (!std::isfinite(e) || std::abs(e) > 0.5 * range) return std::nullopt;
   return e;
@@ -148,13 +157,13 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
         Vector2d n(-tangent.y(), tangent.x());
         if (n.dot(p_out - p) < 0) n = -n;
         const double cell = std::abs(n.dot(p_out - p));
-        const double range = 0.45 * cell;
+        const double range = std::min(0.45 * cell, o.max_profile_px);
         if (range < 1.0) continue;  // too small to measure reliably
         const Vector2d lo = p - range * n, hi = p + range * n;
         if (std::min({lo.x(), hi.x(), lo.y(), hi.y()}) < 1 ||
             std::max(lo.x(), hi.x()) > grey.width - 2 || std::max(lo.y(), hi.y()) > grey.height - 2)
           continue;
-        const int samples = std::max(16, int(std::ceil(2 * range / 0.1)));
+        const int samples = std::max(16, int(std::ceil(2 * range / 0.2)));
         std::vector<double> s(size_t(samples + 1)), v(size_t(samples + 1));
         for (int m = 0; m <= samples; ++m) {
           s[size_t(m)] = -range + 2 * range * m / samples;

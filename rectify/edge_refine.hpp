@@ -17,6 +17,7 @@ struct EdgeRefineOptions {
   int points_per_edge = 24;  // profiles across each edge
   double edge_margin = 0.12; // skip this fraction of the edge at each end (corners blur)
   int iterations = 2;        // re-sample around the refined edges
+  double max_profile_px = 5; // half-length of a profile: covers the blurred edge, not the cell
 };
 
 struct RefinedTag {
@@ -26,10 +27,10 @@ struct RefinedTag {
   double line_rms_px = 0;    // RMS distance of edge points from their fitted lines
 };
 
-// Refines one detected tag. `grey` is linear luminance (one channel). `camera` may be null (no
+// Refines one detected tag in `photo` (linear; its luminance is sampled). `camera` may be null (no
 // distortion known: lines are fitted in image coordinates). Returns nothing when an edge cannot
 // be measured (too small, too blurred, off the image).
-std::optional<RefinedTag> refine_tag_corners(const Image& grey,
+std::optional<RefinedTag> refine_tag_corners(const Image& photo,
                                              const std::array<Eigen::Vector2d, 4>& corners,
                                              int width_at_border, const CameraModel* camera,
                                              const EdgeRefineOptions& options = {});

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 
 namespace btfkit::rectify {
 namespace {
@@ -57,49 +58,74 @@ bool inside(const std::vector<Vector2d>& ccw, const Vector2d& q) {
 
 }  // namespace
 
-Image luminance(const Image& photo) {
-  if (photo.channels == 1) return photo;
-  Image g(photo.width, photo.height, 1);
-  const size_t n = size_t(photo.width) * photo.height;
-  const int C = photo.channels;
-  for (size_t k = 0; k < n; ++k) {
-    const float* p = &photo.pixels[k * C];
-    g.pixels[k] = C >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
-  }
-  return g;
+float luminance_at(const Image& photo, size_t pixel) {
+  const float* p = &photo.pixels[pixel * size_t(photo.channels)];
+  return photo.channels >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
 }
 
-GreyU8 detector_input(const Image& grey) {
-  // 99.9th percentile from a histogram: a few specular or hot pixels do not set the scale.
-  constexpr int kBins = 4096;
-  std::vector<size_t> hist(kBins, 0);
-  float peak = 0;
-  for (float v : grey.pixels) peak = std::max(peak, v);
-  if (peak <= 0) peak = 1;
-  for (float v : grey.pixels) ++hist[size_t(std::clamp(int(v / peak * (kBins - 1)), 0, kBins - 1))];
-  const size_t target = size_t(0.999 * double(grey.pixels.size()));
-  size_t count = 0;
-  int bin = kBins - 1;
-  for (int b = 0; b < kBins; ++b) {
-    count += hist[size_t(b)];
-    if (count >= target) {
-      bin = b;
-      break;
-    }
-  }
-  const float scale = 255.0f / std::max(1e-12f, peak * float(bin + 1) / kBins);
+GreyU8 detector_input(const Image& photo, int threads, int step) {
+  step = std::max(1, step);
   GreyU8 out;
-  out.width = grey.width;
-  out.height = grey.height;
-  out.pixels.resize(grey.pixels.size());
-  for (size_t k = 0; k < grey.pixels.size(); ++k)
-    out.pixels[k] = static_cast<unsigned char>(std::clamp(grey.pixels[k] * scale + 0.5f, 0.0f, 255.0f));
+  out.width = (photo.width + step - 1) / step;
+  out.height = (photo.height + step - 1) / step;
+  // Luminance of the sampled pixels (one pass over the photo), then the 99.9th percentile of a
+  // sparse subset of them sets the scale: a few specular or hot pixels do not.
+  std::vector<float> lum(size_t(out.width) * out.height);
+  parallel_for(size_t(out.height), threads, [&](size_t y) {
+    const size_t src = y * size_t(step) * size_t(photo.width);
+    float* dst = &lum[y * size_t(out.width)];
+    for (int x = 0; x < out.width; ++x) dst[x] = luminance_at(photo, src + size_t(x) * size_t(step));
+  });
+  std::vector<float> subset;
+  const size_t stride = std::max<size_t>(1, lum.size() / 65536);
+  for (size_t k = 0; k < lum.size(); k += stride) subset.push_back(lum[k]);
+  const size_t q = size_t(0.999 * double(subset.size() - 1));
+  std::nth_element(subset.begin(), subset.begin() + long(q), subset.end());
+  const float level = subset[q] > 0 ? subset[q] : 1.0f;
+  const float scale = 255.0f / level;
+  out.pixels.resize(lum.size());
+  for (size_t k = 0; k < lum.size(); ++k)
+    out.pixels[k] = static_cast<unsigned char>(std::clamp(lum[k] * scale + 0.5f, 0.0f, 255.0f));
   return out;
+}
+
+std::vector<TagDetection> Rectifier::detect_board_tags(const Image& photo) {
+  const long board_tags = long(board_.tags.size());
+  auto known = [&](const std::vector<TagDetection>& f) {
+    return std::count_if(f.begin(), f.end(), [&](const TagDetection& d) { return board_.find_tag(d.id) != nullptr; });
+  };
+  const float decimate = options_.detector.decimate;
+  const int threads = options_.detector.threads;
+  std::vector<TagDetection> found;
+  // First look: our own decimation by point sampling, which reads only every D-th row (the
+  // library's decimation needs the whole full-resolution image converted first), and the library
+  // on the small image. Corners come back at 1/D precision; the edge refinement re-measures them
+  // at full resolution.
+  const int step = int(decimate);
+  if (step >= 2 && float(step) == decimate) {
+    found = detector_.detect(detector_input(photo, threads, step), 1.0f);
+    for (auto& d : found)
+      for (auto& c : d.corners) c *= double(step);
+    if (known(found) == board_tags) return found;
+  }
+  // apriltag 3.3.0 misses some tags at quad_decimate > 1 (axis-aligned ones especially): when
+  // board tags are missing, look at full resolution, halving the decimation down to 1.
+  const GreyU8 full = detector_input(photo, threads, 1);
+  for (float dec = decimate; dec >= 1; dec /= 2) {
+    std::vector<TagDetection> finer = detector_.detect(full, dec);
+    if (known(finer) > known(found)) found.swap(finer);
+    if (known(found) == board_tags || dec == 1) break;
+  }
+  return found;
 }
 
 Rectifier::Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options)
     : board_(std::move(board)), camera_(std::move(camera)), frame_(frame), options_(options),
-      detector_(board_.family, options_.detector) {
+      detector_(board_.family, [&] {
+        DetectorOptions d = options_.detector;
+        d.refine_edges = !options_.refine_corners;  // our edge refinement replaces the library's
+        return d;
+      }()) {
   board_.validate();
   if (camera_) camera_->validate();
   if (frame_.width() < 1 || frame_.height() < 1) throw Error("texture frame is empty");
@@ -116,19 +142,7 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
     return out;
   }
   auto t = Clock::now();
-  const Image grey = luminance(photo);
-  const GreyU8 detector_image = detector_input(grey);
-  std::vector<TagDetection> found = detector_.detect(detector_image);
-  // apriltag 3.3.0 misses some tags at quad_decimate > 1 (axis-aligned ones especially): when
-  // board tags are missing, look again at half the decimation, down to 1, keeping the best.
-  auto known = [&](const std::vector<TagDetection>& f) {
-    return std::count_if(f.begin(), f.end(), [&](const TagDetection& d) { return board_.find_tag(d.id) != nullptr; });
-  };
-  for (float dec = options_.detector.decimate / 2; known(found) < long(board_.tags.size()) && dec >= 1; dec /= 2) {
-    std::vector<TagDetection> finer = detector_.detect(detector_image, dec);
-    if (known(finer) > known(found)) found.swap(finer);
-    if (dec == 1) break;
-  }
+  const std::vector<TagDetection> found = detect_board_tags(photo);
   out.times.detect_s = seconds_since(t);
   q.tags_detected = int(found.size());
 
@@ -136,8 +150,16 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
   t = Clock::now();
   std::map<int, int> seen;
   for (const auto& d : found) ++seen[d.id];
+  // Edge refinement of every detection, in parallel (each tag is independent).
+  std::vector<std::optional<RefinedTag>> refined_tags(found.size());
+  if (options_.refine_corners)
+    parallel_for(found.size(), options_.detector.threads, [&](size_t i) {
+      if (board_.find_tag(found[i].id) && seen.at(found[i].id) == 1 && detector_.accept(found[i]))
+        refined_tags[i] = refine_tag_corners(photo, found[i].corners, detector_.width_at_border(), cam, options_.edges);
+    });
   std::vector<Correspondence> corr;
-  for (const auto& d : found) {
+  for (size_t i = 0; i < found.size(); ++i) {
+    const TagDetection& d = found[i];
     const BoardTag* tag = board_.find_tag(d.id);
     if (!tag) {
       q.rejected_tags.push_back({d.id, "not on the board"});
@@ -156,7 +178,7 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
     for (int k = 0; k < 4; ++k) px_u[size_t(k)] = undistort_pixel(cam, px[size_t(k)]);
     double sigma = 0.1;  // the detector's corners scatter by about this (docs/rectify.md)
     if (options_.refine_corners) {
-      const auto refined = refine_tag_corners(grey, d.corners, detector_.width_at_border(), cam, options_.edges);
+      const auto& refined = refined_tags[i];
       if (!refined) {
         q.rejected_tags.push_back({d.id, "edges could not be measured"});
         continue;

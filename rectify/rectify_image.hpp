@@ -72,6 +72,8 @@ class Rectifier {
   const TextureFrame& frame() const { return frame_; }
 
  private:
+  std::vector<TagDetection> detect_board_tags(const Image& photo);
+
   Board board_;
   std::optional<CameraModel> camera_;
   TextureFrame frame_;
@@ -79,10 +81,11 @@ class Rectifier {
   TagDetector detector_;
 };
 
-// Linear luminance (Rec. 709 weights) of an RGB image; a grey image is returned as it is.
-Image luminance(const Image& photo);
-// The detector's 8-bit input: linear values scaled so the 99.9th percentile maps to 255. No tone
-// curve: a blurred edge keeps its midpoint where the linear image has it.
-GreyU8 detector_input(const Image& grey);
+// Linear luminance (Rec. 709 weights) of pixel k of an RGB (or grey) image.
+float luminance_at(const Image& photo, size_t pixel);
+// The detector's 8-bit input: linear luminance scaled so the 99.9th percentile maps to 255 (no
+// tone curve: a blurred edge keeps its midpoint where the linear image has it), taking every
+// `step`-th pixel of every `step`-th row. Pixel (i, j) of the result is pixel (step i, step j).
+GreyU8 detector_input(const Image& photo, int threads = 1, int step = 1);
 
 }  // namespace btfkit::rectify

@@ -86,6 +86,7 @@ std::vector<TagDetection> TagDetector::detect(const GreyU8& image) {
 
 std::vector<TagDetection> TagDetector::detect(const GreyU8& image, float decimate) {
   impl_->detector->quad_decimate = std::max(1.0f, decimate);
+  impl_->detector->refine_edges = options_.refine_edges;
   image_u8_t im{image.width, image.height, image.width,
                 const_cast<uint8_t*>(image.pixels.data())};
   zarray_t* found = apriltag_detector_detect(impl_->detector, &im);

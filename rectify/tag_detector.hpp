@@ -16,6 +16,8 @@ struct DetectorOptions {
   float blur_sigma = 0;      // quad_sigma: Gaussian blur before quad detection (0 = none)
   double sharpening = 0.25;  // decode_sharpening
   int threads = 1;           // the detector's own threads
+  bool refine_edges = true;  // the library's own edge refinement (btfkit re-measures corners
+                             // anyway; off saves time when it does)
   int max_hamming = 1;       // detections with more corrected bits are rejected
   float min_decision_margin = 20;  // and those less certain than this
 };

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <vector>
 
+#include "core/error.hpp"
 #include "core/parallel.hpp"
 #include "rectify/edge_refine.hpp"
 
@@ -27,44 +28,52 @@ WarpResult warp_to_texture(const Image& photo, const Eigen::Matrix3d& H, const C
   out.mask = Image(W, Ht, 1);
   std::atomic<long> valid{0}, clipped{0};
   const double xmax = photo.width - 1, ymax = photo.height - 1;
+  if (C > 4) throw Error("warp: at most 4 channels");
   parallel_for(size_t(Ht), o.threads, [&](size_t r) {
-    std::vector<double> acc(static_cast<size_t>(C));
+    float acc[4];
     for (int c = 0; c < W; ++c) {
       const Eigen::Vector2d& p00 = corner[r * size_t(W + 1) + size_t(c)];
       const Eigen::Vector2d& p10 = corner[r * size_t(W + 1) + size_t(c) + 1];
       const Eigen::Vector2d& p01 = corner[(r + 1) * size_t(W + 1) + size_t(c)];
       const Eigen::Vector2d& p11 = corner[(r + 1) * size_t(W + 1) + size_t(c) + 1];
-      // Samples per axis: the footprint's extent along that axis, in pixels.
+      // The footprint is a bilinear patch inside the corners' convex hull: if the corners are
+      // inside the photo, so is every sample.
+      const double lo_x = std::min({p00.x(), p10.x(), p01.x(), p11.x()});
+      const double hi_x = std::max({p00.x(), p10.x(), p01.x(), p11.x()});
+      const double lo_y = std::min({p00.y(), p10.y(), p01.y(), p11.y()});
+      const double hi_y = std::max({p00.y(), p10.y(), p01.y(), p11.y()});
+      if (!(lo_x >= 0 && lo_y >= 0 && hi_x < xmax && hi_y < ymax)) continue;  // texture 0, mask 0
+      // Samples per axis: the footprint's extent along that axis over the sample spacing.
       const double along_c = std::max((p10 - p00).norm(), (p11 - p01).norm());
       const double along_r = std::max((p01 - p00).norm(), (p11 - p10).norm());
-      const int nc = std::clamp(int(std::ceil(along_c)), 1, o.max_samples_per_axis);
-      const int nr = std::clamp(int(std::ceil(along_r)), 1, o.max_samples_per_axis);
-      std::fill(acc.begin(), acc.end(), 0.0);
-      bool inside = true, saturated = false;
-      for (int j = 0; j < nr && inside; ++j) {
-        const double b = (j + 0.5) / nr;
+      const int nc = std::clamp(int(std::ceil(along_c / o.sample_spacing_px)), 1, o.max_samples_per_axis);
+      const int nr = std::clamp(int(std::ceil(along_r / o.sample_spacing_px)), 1, o.max_samples_per_axis);
+      const Eigen::Vector2f e_c = (p10 - p00).cast<float>(), e_r = (p01 - p00).cast<float>();
+      const Eigen::Vector2f twist = (p11 - p10 - p01 + p00).cast<float>();
+      const Eigen::Vector2f origin = p00.cast<float>();
+      for (int ch = 0; ch < C; ++ch) acc[ch] = 0;
+      float peak = 0;
+      for (int j = 0; j < nr; ++j) {
+        const float b = (j + 0.5f) / float(nr);
+        const Eigen::Vector2f row_start = origin + b * e_r, row_step = e_c + b * twist;
         for (int i = 0; i < nc; ++i) {
-          const double a = (i + 0.5) / nc;
-          const Eigen::Vector2d p = (p00 * (1 - a) + p10 * a) * (1 - b) + (p01 * (1 - a) + p11 * a) * b;
-          if (!(p.x() >= 0 && p.y() >= 0 && p.x() < xmax && p.y() < ymax)) {
-            inside = false;
-            break;
-          }
+          const float a = (i + 0.5f) / float(nc);
+          const Eigen::Vector2f p = row_start + a * row_step;
           const int x0 = int(p.x()), y0 = int(p.y());
-          const double tx = p.x() - x0, ty = p.y() - y0;
-          const float* q00 = &photo.pixels[(size_t(y0) * photo.width + x0) * C];
-          const float* q01 = q00 + size_t(photo.width) * C;
+          const float tx = p.x() - float(x0), ty = p.y() - float(y0);
+          const float w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
+          const float* q00 = &photo.pixels[(size_t(y0) * size_t(photo.width) + size_t(x0)) * size_t(C)];
+          const float* q01 = q00 + size_t(photo.width) * size_t(C);
           for (int ch = 0; ch < C; ++ch) {
             const float v00 = q00[ch], v10 = q00[C + ch], v01 = q01[ch], v11 = q01[C + ch];
-            saturated |= std::max({v00, v10, v01, v11}) >= o.saturation;
-            acc[size_t(ch)] += (v00 * (1 - tx) + v10 * tx) * (1 - ty) + (v01 * (1 - tx) + v11 * tx) * ty;
+            peak = std::max(peak, std::max(std::max(v00, v10), std::max(v01, v11)));
+            acc[ch] += w00 * v00 + w10 * v10 + w01 * v01 + w11 * v11;
           }
         }
       }
       const size_t k = r * size_t(W) + size_t(c);
-      if (!inside) continue;  // texture stays 0, mask 0
-      for (int ch = 0; ch < C; ++ch) out.texture.pixels[k * C + size_t(ch)] = float(acc[size_t(ch)] / (nc * nr));
-      if (saturated) {
+      for (int ch = 0; ch < C; ++ch) out.texture.pixels[k * size_t(C) + size_t(ch)] = acc[ch] / float(nc * nr);
+      if (peak >= o.saturation) {
         ++clipped;
         continue;
       }
