@@ -159,18 +159,33 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
         const double cell = std::abs(n.dot(p_out - p));
         const double range = std::min(0.45 * cell, o.max_profile_px);
         if (range < 1.0) continue;  // too small to measure reliably
-        const Vector2d lo = p - range * n, hi = p + range * n;
+        // Where along the normal is the edge? The corners may come from a decimated image and
+        // be a pixel or two off, more than a profile's half-length on a foreshortened tag. Within
+        // one cell either side, the border's edge is the only dark-to-light step going outwards
+        // (data bits inside step light-to-dark onto the border), so take the steepest rise.
+        const double search = std::min(0.9 * cell, 2 * o.max_profile_px);
+        const Vector2d lo = p - (search + range) * n, hi = p + (search + range) * n;
         if (std::min({lo.x(), hi.x(), lo.y(), hi.y()}) < 1 ||
             std::max(lo.x(), hi.x()) > grey.width - 2 || std::max(lo.y(), hi.y()) > grey.height - 2)
           continue;
+        double centre = 0, steepest = 0, previous = sample(grey, (p - search * n).x(), (p - search * n).y());
+        for (double t = -search + 0.5; t <= search; t += 0.5) {
+          const Vector2d x = p + t * n;
+          const double value = sample(grey, x.x(), x.y());
+          if (value - previous > steepest) steepest = value - previous, centre = t - 0.25;
+          previous = value;
+        }
+        if (steepest <= 0) continue;
+        const Vector2d c = p + centre * n;
         const int samples = std::max(16, int(std::ceil(2 * range / 0.2)));
         std::vector<double> s(size_t(samples + 1)), v(size_t(samples + 1));
         for (int m = 0; m <= samples; ++m) {
           s[size_t(m)] = -range + 2 * range * m / samples;
-          const Vector2d x = p + s[size_t(m)] * n;
+          const Vector2d x = c + s[size_t(m)] * n;
           v[size_t(m)] = sample(grey, x.x(), x.y());
         }
-        if (const auto edge = fit_edge(s, v, range)) edge_points.push_back(undistort_pixel(camera, p + *edge * n));
+        const auto edge = fit_edge(s, v, range);
+        if (edge) edge_points.push_back(undistort_pixel(camera, c + *edge * n));
       }
       double rms = 0;
       const auto line = fit_line(edge_points, rms);
