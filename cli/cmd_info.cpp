@@ -12,6 +12,7 @@
 #include "core/error.hpp"
 #include "core/ground_truth.hpp"
 #include "core/session.hpp"
+#include "rectify/rectified_set.hpp"
 
 namespace btfkit::cli {
 namespace fs = std::filesystem;
@@ -90,6 +91,35 @@ int session_info(const fs::path& dir, bool verify, bool as_json) {
   return 0;
 }
 
+int rectified_info(const fs::path& dir, bool as_json) {
+  const rectify::RectifiedSet set = rectify::read_rectified_set(dir, true);
+  long accepted = 0;
+  std::vector<double> rms;
+  for (const auto& r : set.records)
+    if (r.accepted) ++accepted, rms.push_back(r.quality.rms_px);
+  std::sort(rms.begin(), rms.end());
+  const double median_rms = rms.empty() ? NAN : rms[rms.size() / 2];
+  const TextureFrame& t = set.header.texture;
+  if (as_json) {
+    nlohmann::json j = {{"kind", "rectified"},       {"dir", dir.string()},
+                        {"source", set.header.source}, {"source_kind", set.header.source_kind},
+                        {"images", set.records.size()}, {"accepted", accepted},
+                        {"rejected", long(set.records.size()) - accepted},
+                        {"texture_width", t.width()},  {"texture_height", t.height()},
+                        {"texels_per_mm", t.texels_per_mm}, {"corner_rms_median_px", median_rms}};
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("rectified set  %s\n", dir.c_str());
+  std::printf("  source     %s (%s)\n", set.header.source.c_str(), set.header.source_kind.c_str());
+  std::printf("  texture    %dx%d at %.2f texels/mm over %.1f x %.1f mm, %s\n", t.width(), t.height(),
+              t.texels_per_mm, t.rect.width(), t.rect.height(), set.header.texture_format.c_str());
+  std::printf("  camera     %s\n", set.header.camera ? "model given (distortion honoured)" : "none (no distortion)");
+  std::printf("  images     %zu: %ld accepted, %ld rejected; corner RMS median %.4f px\n", set.records.size(),
+              accepted, long(set.records.size()) - accepted, median_rms);
+  return 0;
+}
+
 }  // namespace
 
 Command add_info_command(CLI::App& app) {
@@ -99,13 +129,14 @@ Command add_info_command(CLI::App& app) {
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("info", "Summarise and check a dataset directory");
-  sub->add_option("DIR", o->dir, "Capture session directory")->required();
+  sub->add_option("DIR", o->dir, "Capture session or rectified set directory")->required();
   sub->add_flag("--verify", o->verify, "Also verify every frame's SHA-256");
   sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
   return {sub, [o] {
             const fs::path dir = o->dir;
             if (fs::exists(dir / "session.json")) return session_info(dir, o->verify, o->json);
-            throw FileError(dir, "not a btfkit dataset (no session.json)");
+            if (fs::exists(dir / "manifest.json")) return rectified_info(dir, o->json);
+            throw FileError(dir, "not a btfkit dataset (no session.json or manifest.json)");
           }};
 }
 

@@ -163,7 +163,7 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
         // be a pixel or two off, more than a profile's half-length on a foreshortened tag. Within
         // one cell either side, the border's edge is the only dark-to-light step going outwards
         // (data bits inside step light-to-dark onto the border), so take the steepest rise.
-        const double search = std::min(0.9 * cell, 2 * o.max_profile_px);
+        const double search = std::min(0.9 * cell, o.max_search_px);
         const Vector2d lo = p - (search + range) * n, hi = p + (search + range) * n;
         if (std::min({lo.x(), hi.x(), lo.y(), hi.y()}) < 1 ||
             std::max(lo.x(), hi.x()) > grey.width - 2 || std::max(lo.y(), hi.y()) > grey.height - 2)

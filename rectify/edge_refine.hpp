@@ -18,6 +18,7 @@ struct EdgeRefineOptions {
   double edge_margin = 0.12; // skip this fraction of the edge at each end (corners blur)
   int iterations = 2;        // re-sample around the refined edges
   double max_profile_px = 5; // half-length of a profile: covers the blurred edge, not the cell
+  double max_search_px = 4;  // how far from the detector's edge to look for it (decimation error)
 };
 
 struct RefinedTag {

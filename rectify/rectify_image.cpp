@@ -102,7 +102,7 @@ std::vector<TagDetection> Rectifier::detect_board_tags(const Image& photo) {
   // on the small image. Corners come back at 1/D precision; the edge refinement re-measures them
   // at full resolution.
   const int step = int(decimate);
-  if (step >= 2 && float(step) == decimate) {
+  if (options_.predecimate && options_.refine_corners && step >= 2 && float(step) == decimate) {
     found = detector_.detect(detector_input(photo, threads, step), 1.0f);
     for (auto& d : found)
       for (auto& c : d.corners) c *= double(step);

@@ -24,6 +24,8 @@ struct RectifyOptions {
   HomographyRefineOptions refine;
   WarpOptions warp;
   bool refine_corners = true;        // false: the detector's corners as they are
+  bool predecimate = true;           // first look on our point-sampled image (fast; its corners
+                                     // are coarse and need refine_corners)
   bool refine_homography = true;     // false: normalised DLT only
   double outlier_threshold_px = 3;   // tag consensus: all four corners within this
   int min_tags = 4;                  // fewer usable tags: rejected

@@ -7,6 +7,7 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/build.sh" btfkit
 out=${BTFKIT_DEMO_DIR:-$root/demo}
 btfkit="$root/build/btfkit"
-rm -rf "$out/session"
+rm -rf "$out/session" "$out/rectified"
 "$btfkit" sim --config "$root/examples/sim/demo.json" --out "$out/session"
 "$btfkit" info "$out/session"
+"$btfkit" rectify "$out/session" --out "$out/rectified"

@@ -34,7 +34,7 @@ const char* kSmall = "--views 2 --lights 2 --width 200 --height 150 --supersampl
 
 TEST_CASE("every command has --help", "[cli]") {
   btfkit::test::TempDir dir("cli-help");
-  for (const char* cmd : {"", "sim", "info"}) {
+  for (const char* cmd : {"", "sim", "rectify", "info"}) {
     const Result r = run(std::string(cmd) + " --help", dir.path);
     INFO(cmd);
     CHECK(r.code == 0);
@@ -108,5 +108,50 @@ TEST_CASE("errors are one line, exit non-zero, and leave existing data alone", "
     const Result r = run("info " + (dir.path / "s").string(), dir.path);
     CHECK(r.code == 1);
     CHECK_THAT(r.err, Contains("journal.jsonl:5:") && Contains("truncated"));
+  }
+}
+
+TEST_CASE("btfkit rectify on a session, again to resume, and info on the result", "[cli][rectify]") {
+  btfkit::test::TempDir dir("cli-rectify");
+  const std::string s = (dir.path / "s").string(), r = (dir.path / "r").string();
+  REQUIRE(run("sim --out " + s + " --views 2 --lights 1 --width 640 --height 480 --supersampling 2 -q", dir.path).code == 0);
+  const Result first = run("rectify " + s + " --out " + r + " -q", dir.path);
+  REQUIRE(first.code == 0);
+  CHECK_THAT(first.out, Contains("2 images") && Contains("2 accepted") && Contains("vs ground truth"));
+  const Result again = run("rectify " + s + " --out " + r + " -q --json", dir.path);
+  REQUIRE(again.code == 0);
+  const auto j = nlohmann::json::parse(again.out);
+  CHECK(j["skipped"] == 2);
+  CHECK(j["accepted"] == 2);
+  CHECK(j["images"][0]["truth"]["homography_error_px"].get<double>() < 0.1);
+  const Result info = run("info " + r, dir.path);
+  CHECK(info.code == 0);
+  CHECK_THAT(info.out, Contains("rectified set") && Contains("2 accepted"));
+}
+
+TEST_CASE("btfkit rectify: bad arguments and a bad board file are one-line errors, nothing written", "[cli][rectify]") {
+  btfkit::test::TempDir dir("cli-rectify-bad");
+  const std::string out = (dir.path / "r").string();
+  SECTION("neither a session nor --images") {
+    const Result r = run("rectify --out " + out, dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, StartsWith("btfkit: error: ") && Contains("either a SESSION_DIR or --images"));
+  }
+  SECTION("--images without --board") {
+    fs::create_directories(dir.path / "photos");
+    const Result r = run("rectify --images " + (dir.path / "photos").string() + " --out " + out, dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, Contains("--images needs --board"));
+  }
+  SECTION("a board file with an error") {
+    fs::create_directories(dir.path / "photos");
+    std::ofstream(dir.path / "photos" / "a.png") << "x";
+    std::ofstream(dir.path / "board.json") << R"({"family": "tag36h11", "sample": {"x0": -20, "y0": -20, "x1": 20, "y1": 20},
+      "tags": [{"id": 0, "corners": [[-38, -38], [-28, -38], [-28, -28]]}]})";
+    const Result r = run("rectify --images " + (dir.path / "photos").string() + " --board " +
+                         (dir.path / "board.json").string() + " --out " + out, dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, StartsWith("btfkit: error: ") && Contains("board.json") && Contains("tags[0]") && Contains("4 points"));
+    CHECK_FALSE(fs::exists(out));
   }
 }
