@@ -22,12 +22,7 @@ std::vector<BatchInput> inputs_from_session(const Session& s) {
     in.path = s.dir / rec.file;
     in.source = rec.file;
     in.load.transfer = s.header.camera(rec.camera).transfer;
-    in.view = rec.view;
-    in.light = rec.light;
-    in.view_dir = rec.view_dir;
-    in.light_dir = rec.light_dir;
-    in.exposure_us = rec.exposure_us;
-    in.gain = rec.gain;
+    in.context = {rec.view, rec.light, rec.view_dir, rec.light_dir, rec.exposure_us, rec.gain};
     out.push_back(in);
   }
   std::sort(out.begin(), out.end(), [](const BatchInput& a, const BatchInput& b) { return a.index < b.index; });
@@ -101,12 +96,7 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
     RectifiedRecord rec;
     rec.index = in.index;
     rec.source = in.source;
-    rec.view = in.view;
-    rec.light = in.light;
-    rec.view_dir = in.view_dir;
-    rec.light_dir = in.light_dir;
-    rec.exposure_us = in.exposure_us;
-    rec.gain = in.gain;
+    rec.context = in.context;
     RectifiedImage r;
     try {
       const Image photo = load_image(in.path, in.load);

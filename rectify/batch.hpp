@@ -18,9 +18,7 @@ struct BatchInput {
   std::filesystem::path path;
   std::string source;  // as recorded: relative to the session, or the path found
   ImageLoadOptions load;
-  std::optional<int> view, light;
-  std::optional<Eigen::Vector3d> view_dir, light_dir;
-  std::optional<double> exposure_us, gain;
+  FrameContext context;
 };
 
 // Every frame of a session (directions, exposure and transfer curve from its records).

@@ -73,12 +73,12 @@ void to_json(json& j, const RectifiedRecord& r) {
        {"valid_fraction", q.valid_fraction},
        {"clipped_texels", q.clipped_texels},
        {"homography", json_mat3(r.homography)},
-       {"view", optional_json(r.view)},
-       {"light", optional_json(r.light)},
-       {"view_dir", r.view_dir ? json_vec3(*r.view_dir) : json(nullptr)},
-       {"light_dir", r.light_dir ? json_vec3(*r.light_dir) : json(nullptr)},
-       {"exposure_us", optional_json(r.exposure_us)},
-       {"gain", optional_json(r.gain)},
+       {"view", optional_json(r.context.view)},
+       {"light", optional_json(r.context.light)},
+       {"view_dir", r.context.view_dir ? json_vec3(*r.context.view_dir) : json(nullptr)},
+       {"light_dir", r.context.light_dir ? json_vec3(*r.context.light_dir) : json(nullptr)},
+       {"exposure_us", optional_json(r.context.exposure_us)},
+       {"gain", optional_json(r.context.gain)},
        {"truth", r.truth},
        {"seconds", r.seconds}};
 }
@@ -121,12 +121,8 @@ void from_json(const json& j, RectifiedRecord& r) {
   auto opt_vec = [&](const char* k) {
     return j.contains(k) && !j[k].is_null() ? std::optional<Eigen::Vector3d>(json_vec3_field(j, k, ctx)) : std::nullopt;
   };
-  r.view = opt_int("view");
-  r.light = opt_int("light");
-  r.view_dir = opt_vec("view_dir");
-  r.light_dir = opt_vec("light_dir");
-  r.exposure_us = opt_double("exposure_us");
-  r.gain = opt_double("gain");
+  r.context = {opt_int("view"), opt_int("light"), opt_vec("view_dir"), opt_vec("light_dir"),
+               opt_double("exposure_us"), opt_double("gain")};
   r.truth = json_field_or<json>(j, "truth", nullptr, ctx);
   r.seconds = json_field_or<double>(j, "seconds", 0.0, ctx);
 }

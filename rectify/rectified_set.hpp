@@ -39,6 +39,13 @@ struct RectifiedSetHeader {
   std::string created_utc;
 };
 
+// What the session's record says about an image (all empty for plain photos).
+struct FrameContext {
+  std::optional<int> view, light;
+  std::optional<Eigen::Vector3d> view_dir, light_dir;
+  std::optional<double> exposure_us, gain;
+};
+
 struct RectifiedRecord {
   long index = 0;              // session frame index, or position in the sorted image list
   std::string source;          // the input image (relative to the session for sessions)
@@ -47,10 +54,7 @@ struct RectifiedRecord {
   std::string texture, mask;   // relative to RECT_DIR; empty when rejected
   ImageQuality quality;
   Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();  // board mm -> undistorted px
-  // From the session, when known.
-  std::optional<int> view, light;
-  std::optional<Eigen::Vector3d> view_dir, light_dir;
-  std::optional<double> exposure_us, gain;
+  FrameContext context;  // from the session, when known
   nlohmann::json truth;  // errors against ground truth, for simulated sessions (else null)
   double seconds = 0;    // time to rectify (decode excluded)
 };

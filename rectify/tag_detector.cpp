@@ -22,7 +22,8 @@ struct FamilyEntry {
   void (*destroy)(apriltag_family_t*);
 };
 
-// The same families sim/tag_family.cpp renders.
+// The same families sim/tag_family.cpp renders. The table is repeated there because sim/ may not
+// include rectify/ (DESIGN.md); both are a list of the library's own constructors.
 constexpr FamilyEntry kFamilies[] = {
     {"tag36h11", tag36h11_create, tag36h11_destroy},
     {"tag36h10", tag36h10_create, tag36h10_destroy},
@@ -46,12 +47,6 @@ struct TagDetector::Impl {
     if (family) entry->destroy(family);
   }
 };
-
-std::vector<std::string> tag_family_names() {
-  std::vector<std::string> names;
-  for (const auto& f : kFamilies) names.emplace_back(f.name);
-  return names;
-}
 
 TagDetector::TagDetector(const std::string& family, const DetectorOptions& options)
     : impl_(std::make_unique<Impl>()), options_(options) {

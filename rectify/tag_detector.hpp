@@ -64,7 +64,5 @@ class TagDetector {
   DetectorOptions options_;
 };
 
-// Names of the families the library provides.
-std::vector<std::string> tag_family_names();
 
 }  // namespace btfkit::rectify

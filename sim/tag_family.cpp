@@ -38,12 +38,6 @@ constexpr FamilyEntry kFamilies[] = {
 
 }  // namespace
 
-std::vector<std::string> tag_family_names() {
-  std::vector<std::string> names;
-  for (const auto& f : kFamilies) names.emplace_back(f.name);
-  return names;
-}
-
 TagBitmap render_tag(const std::string& family, int id) {
   for (const auto& f : kFamilies) {
     if (family != f.name) continue;

@@ -14,8 +14,6 @@ struct TagBitmap {
   bool black(int col, int row) const { return cells[size_t(row) * total_width + col] == 0; }
 };
 
-// Names of the families the library provides ("tag36h11", "tagStandard41h12", ...).
-std::vector<std::string> tag_family_names();
 // The bitmap of tag `id` of `family`; throws btfkit::Error for an unknown family or an id the
 // family does not have.
 TagBitmap render_tag(const std::string& family, int id);

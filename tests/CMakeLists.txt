@@ -1,15 +1,12 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
-# One test executable per module, sources mirroring the module folders.
+# One test executable per module, sources mirroring the module folders; tests/support/ holds
+# header-only helpers.
 function(btfkit_test_suite name)
-  cmake_parse_arguments(T "" "" "DEPS;SUPPORT" ${ARGN})
+  cmake_parse_arguments(T "" "" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
-  foreach(s ${T_SUPPORT})
-    list(APPEND sources ${CMAKE_CURRENT_SOURCE_DIR}/support/${s})
-  endforeach()
-  add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/support/temp_dir.cpp)
+  add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp)
   target_link_libraries(test_${name} PRIVATE ${T_DEPS} Catch2::Catch2)
   target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(test_${name} PRIVATE
@@ -19,6 +16,9 @@ function(btfkit_test_suite name)
 endfunction()
 
 btfkit_test_suite(core DEPS btfkit_core)
-btfkit_test_suite(sim DEPS btfkit_sim btfkit_core SUPPORT sim_fixture.cpp)
-btfkit_test_suite(rectify DEPS btfkit_rectify btfkit_sim btfkit_core SUPPORT sim_fixture.cpp)
+btfkit_test_suite(sim DEPS btfkit_sim btfkit_core)
+btfkit_test_suite(rectify DEPS btfkit_rectify btfkit_sim btfkit_core)
 btfkit_test_suite(cli DEPS btfkit_core nlohmann_json::nlohmann_json)
+
+# catch_discover_tests passes test names through CMake lists: a name with ';' or '[' would be
+# split or merged. Test names here use neither.

@@ -62,7 +62,7 @@ TEST_CASE("btfkit sim then btfkit info", "[cli]") {
   CHECK(summary["ground_truth"] == true);
 }
 
-TEST_CASE("sim takes a config file; options given on the command line win", "[cli]") {
+TEST_CASE("sim takes a config file, and options given on the command line win", "[cli]") {
   btfkit::test::TempDir dir("cli-config");
   std::ofstream(dir.path / "c.json") << R"({"material": "coins", "views": {"count": 3}, "lights": {"count": 1}})";
   const Result r = run("sim --config " + (dir.path / "c.json").string() + " --out " +

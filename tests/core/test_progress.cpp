@@ -18,7 +18,7 @@ std::string captured(std::FILE* f) {
 }
 }  // namespace
 
-TEST_CASE("progress, plain: a final line with count, time and rate; no carriage returns", "[core][progress]") {
+TEST_CASE("progress, plain: a final line with count, time and rate, no carriage returns", "[core][progress]") {
   std::FILE* f = std::tmpfile();
   {
     Progress p("sim", 10, "frames", {.enabled = true, .force_terminal = 0, .plain_interval_s = 0.0, .stream = f});

@@ -132,7 +132,7 @@ TEST_CASE("rectification meets its accuracy bounds against ground truth", "[rect
   CHECK(median(ours.psnr) > median(floor_psnr) - 0.1);
 }
 
-TEST_CASE("a mis-identified tag is dropped and named; the result stays accurate", "[rectify][robust]") {
+TEST_CASE("a mis-identified tag is dropped and named, and the result stays accurate", "[rectify][robust]") {
   const SimSet& s = sim_set();
   Board board = s.session.board;
   for (auto& c : board.tags[5].corners_mm) c += Eigen::Vector2d(0, 150);  // the board file lies about tag 5
@@ -178,7 +178,7 @@ TEST_CASE("fewer usable tags than the minimum: rejected, with the reason", "[rec
   CHECK(res.texture.empty());
 }
 
-TEST_CASE("batch over a folder: a corrupt file is rejected, the rest go on; a re-run skips", "[rectify][batch]") {
+TEST_CASE("batch over a folder: a corrupt file is rejected, the rest go on, a re-run skips", "[rectify][batch]") {
   const SimSet& s = sim_set();
   test::TempDir dir("rectify-batch");
   fs::create_directories(dir.path / "photos");
