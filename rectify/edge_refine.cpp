@@ -177,7 +177,7 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
         }
         if (steepest <= 0) continue;
         const Vector2d c = p + centre * n;
-        const int samples = std::max(16, int(std::ceil(2 * range / 0.2)));
+        const int samples = std::max(12, int(std::ceil(2 * range / 0.3)));
         std::vector<double> s(size_t(samples + 1)), v(size_t(samples + 1));
         for (int m = 0; m <= samples; ++m) {
           s[size_t(m)] = -range + 2 * range * m / samples;

@@ -14,7 +14,7 @@
 namespace btfkit::rectify {
 
 struct WarpOptions {
-  double sample_spacing_px = 1.5; // footprint samples this far apart (bilinear taps span 2 px,
+  double sample_spacing_px = 2.0; // footprint samples this far apart (bilinear taps span 2 px,
                                   // so the footprint is still covered without gaps)
   int max_samples_per_axis = 16;  // footprint sampling limit per texel axis
   float saturation = 0.999f;      // photo values at or above this are clipped: texel invalid
