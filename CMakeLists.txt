@@ -41,6 +41,7 @@ endfunction()
 
 btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
                         OpenSSL::Crypto Threads::Threads)
+btfkit_module(model DEPS btfkit_core Eigen3::Eigen)
 btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres)
 btfkit_module(sim DEPS btfkit_core apriltag::apriltag apriltag::apriltag-utils)
 

@@ -1,0 +1,60 @@
+#pragma once
+// An N-mode tensor: one contiguous float32 buffer with its shape beside it, the first index
+// fastest (element (i0, i1, ..., iN-1) at i0 + I0 (i1 + I1 (i2 + ...))). For BTF data the modes
+// are texels x illuminations x views, so a view's texel x light slice is a column-major matrix
+// over the buffer and the texel-mode unfolding is the buffer itself: no unfolding is ever copied
+// for the real data (DESIGN.md).
+#include <cstddef>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace btfkit::model {
+
+using Index = Eigen::Index;
+using MatrixXf = Eigen::MatrixXf;
+using MatrixXd = Eigen::MatrixXd;
+
+class Tensor {
+ public:
+  Tensor() = default;
+  explicit Tensor(std::vector<Index> shape, float fill = 0.0f);
+
+  const std::vector<Index>& shape() const { return shape_; }
+  Index dim(size_t mode) const { return shape_.at(mode); }
+  size_t modes() const { return shape_.size(); }
+  Index size() const { return Index(data_.size()); }
+  float* data() { return data_.data(); }
+  const float* data() const { return data_.data(); }
+  std::vector<float>& values() { return data_; }
+  const std::vector<float>& values() const { return data_; }
+
+  // Linear offset of a multi-index (checked in debug builds only: this is an inner loop).
+  Index offset(const std::vector<Index>& index) const;
+  float& at(const std::vector<Index>& index) { return data_[size_t(offset(index))]; }
+  float at(const std::vector<Index>& index) const { return data_[size_t(offset(index))]; }
+
+  // Product of the dimensions before / after `mode`: the buffer is a (before x I_mode x after)
+  // array, which is how mode-n products are computed without reordering.
+  Index before(size_t mode) const;
+  Index after(size_t mode) const;
+
+ private:
+  std::vector<Index> shape_;
+  std::vector<float> data_;
+};
+
+// B = A x_n M, M of size J x I_n: (A x_n M)(..., j, ...) = sum_i A(..., i, ...) M(j, i).
+// Computed block by block as GEMMs over the buffer (each block a before x I_n column-major
+// matrix), never forming the unfolding.
+Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode);
+
+// The mode-n unfolding A_(n): I_n x (product of the other dimensions), the other indices in
+// increasing mode order, the first fastest, so that (A x_n M)_(n) = M A_(n). A copy: for small
+// tensors (the textbook N-mode SVD and tests), never for a BTF's texel mode.
+MatrixXf unfold(const Tensor& A, size_t mode);
+
+// A_(n) A_(n)^T accumulated in double, without forming A_(n): the Gram matrix of mode n.
+MatrixXd mode_gram(const Tensor& A, size_t mode);
+
+}  // namespace btfkit::model

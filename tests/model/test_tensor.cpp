@@ -1,0 +1,100 @@
+// Mode-n products and unfoldings against their definitions written as loops.
+#include <catch2/catch.hpp>
+
+#include "core/error.hpp"
+#include "model/tensor.hpp"
+#include "sim/random.hpp"
+
+using namespace btfkit;
+using namespace btfkit::model;
+
+namespace {
+
+Tensor random_tensor(std::vector<Index> shape, std::uint64_t seed) {
+  Tensor t(std::move(shape));
+  for (Index k = 0; k < t.size(); ++k) t.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
+  return t;
+}
+
+MatrixXf random_matrix(Index r, Index c, std::uint64_t seed) {
+  MatrixXf m(r, c);
+  for (Index k = 0; k < m.size(); ++k) m.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
+  return m;
+}
+
+// Every multi-index of a shape, first index fastest.
+std::vector<std::vector<Index>> all_indices(const std::vector<Index>& shape) {
+  std::vector<std::vector<Index>> out;
+  std::vector<Index> i(shape.size(), 0);
+  while (true) {
+    out.push_back(i);
+    size_t m = 0;
+    while (m < shape.size() && ++i[m] == shape[m]) i[m++] = 0;
+    if (m == shape.size()) return out;
+  }
+}
+
+}  // namespace
+
+TEST_CASE("tensor layout: first index fastest", "[model][tensor]") {
+  Tensor t({3, 4, 5});
+  CHECK(t.offset({0, 0, 0}) == 0);
+  CHECK(t.offset({1, 0, 0}) == 1);
+  CHECK(t.offset({0, 1, 0}) == 3);
+  CHECK(t.offset({0, 0, 1}) == 12);
+  CHECK(t.offset({2, 3, 4}) == 59);
+  CHECK(t.before(1) == 3);
+  CHECK(t.after(1) == 5);
+  CHECK_THROWS_WITH(Tensor({3, 0}), Catch::Matchers::Contains("at least 1"));
+}
+
+TEST_CASE("mode-n product equals its definition as loops, every mode of a 4-mode tensor", "[model][tensor]") {
+  const Tensor A = random_tensor({4, 3, 5, 2}, 1);
+  for (size_t n = 0; n < 4; ++n) {
+    const MatrixXf M = random_matrix(6, A.dim(n), 10 + n);
+    const Tensor B = mode_product(A, M, n);
+    INFO("mode " << n);
+    REQUIRE(B.dim(n) == 6);
+    double worst = 0;
+    for (const auto& idx : all_indices(B.shape())) {
+      double sum = 0;
+      std::vector<Index> a_idx = idx;
+      for (Index i = 0; i < A.dim(n); ++i) {
+        a_idx[n] = i;
+        sum += double(A.at(a_idx)) * M(idx[n], i);
+      }
+      worst = std::max(worst, std::abs(sum - B.at(idx)));
+    }
+    CHECK(worst < 1e-5);
+  }
+  CHECK_THROWS_WITH(mode_product(A, random_matrix(2, 7, 3), 1), Catch::Matchers::Contains("7 columns"));
+}
+
+TEST_CASE("unfolding: the definition, and (A x_n M)_(n) = M A_(n)", "[model][tensor]") {
+  const Tensor A = random_tensor({3, 4, 2}, 2);
+  for (size_t n = 0; n < 3; ++n) {
+    const MatrixXf An = unfold(A, n);
+    REQUIRE(An.rows() == A.dim(n));
+    REQUIRE(An.cols() == A.size() / A.dim(n));
+    // Column j enumerates the other indices in increasing mode order, the first fastest.
+    for (const auto& idx : all_indices(A.shape())) {
+      Index col = 0, stride = 1;
+      for (size_t m = 0; m < 3; ++m)
+        if (m != n) col += idx[m] * stride, stride *= A.dim(m);
+      REQUIRE(An(idx[n], col) == A.at(idx));
+    }
+    const MatrixXf M = random_matrix(5, A.dim(n), 20 + n);
+    CHECK((unfold(mode_product(A, M, n), n) - M * An).cwiseAbs().maxCoeff() < 1e-5);
+  }
+}
+
+TEST_CASE("mode Gram matrices equal A_(n) A_(n)^T", "[model][tensor]") {
+  const Tensor A = random_tensor({3000, 5, 4}, 3);  // long texel mode: chunked float sums
+  for (size_t n = 0; n < 3; ++n) {
+    const Eigen::MatrixXd An = unfold(A, n).cast<double>();
+    const Eigen::MatrixXd exact = An * An.transpose();
+    const Eigen::MatrixXd G = mode_gram(A, n);
+    INFO("mode " << n);
+    CHECK((G - exact).cwiseAbs().maxCoeff() / exact.cwiseAbs().maxCoeff() < 1e-6);
+  }
+}
