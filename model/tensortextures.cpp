@@ -1,0 +1,111 @@
+#include "model/tensortextures.hpp"
+
+#include <cmath>
+
+#include "core/error.hpp"
+
+namespace btfkit::model {
+namespace {
+
+constexpr size_t kIllum = 1, kView = 2;
+
+double energy(const Tensor& t) {
+  double e = 0;
+  for (Index k = 0; k < t.size(); ++k) e += double(t.data()[k]) * t.data()[k];
+  return e;
+}
+
+Index choose_rank(const std::vector<double>& sv, Index fixed, double budget, bool by_error) {
+  if (by_error) return rank_for_energy(sv, budget);
+  const Index all = Index(sv.size());
+  return fixed > 0 ? std::min(fixed, all) : all;
+}
+
+}  // namespace
+
+Method parse_method(const std::string& name) {
+  if (name == "hosvd") return Method::Hosvd;
+  if (name == "sthosvd") return Method::StHosvd;
+  if (name == "hooi") return Method::Hooi;
+  throw Error("unknown method '" + name + "' (hosvd, sthosvd or hooi)");
+}
+
+Index rank_for_energy(const std::vector<double>& sv, double budget) {
+  Index rank = Index(sv.size());
+  double dropped = 0;
+  while (rank > 1) {
+    const double next = sv[size_t(rank - 1)] * sv[size_t(rank - 1)];
+    if (dropped + next > budget) break;
+    dropped += next;
+    --rank;
+  }
+  return rank;
+}
+
+TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
+  if (D.modes() != 3) throw Error("TensorTextures: the data tensor must have 3 modes (texels, illuminations, views)");
+  if (o.target_error < 0 || o.illum_rank < 0 || o.view_rank < 0) throw Error("TensorTextures: ranks and target error must not be negative");
+  const double total = energy(D);
+  const bool by_error = o.target_error > 0;
+  const double budget = o.target_error * o.target_error * total / 2;  // per decomposed mode
+  TensorTextures m;
+
+  if (o.method == Method::Hosvd) {
+    const ModeBasis bl = mode_basis_from_gram(mode_gram(D, kIllum));
+    const ModeBasis bv = mode_basis_from_gram(mode_gram(D, kView));
+    m.illum_singular_values = bl.singular_values;
+    m.view_singular_values = bv.singular_values;
+    m.U_illum = bl.U.leftCols(choose_rank(bl.singular_values, o.illum_rank, budget, by_error));
+    m.U_view = bv.U.leftCols(choose_rank(bv.singular_values, o.view_rank, budget, by_error));
+    m.basis = mode_product(mode_product(D, m.U_illum.transpose(), kIllum), m.U_view.transpose(), kView);
+  } else {
+    // Sequential truncation: first the mode whose ratio of dimension to rank is larger (it
+    // shrinks the tensor most), so the second Gram is computed on a smaller tensor.
+    const ModeBasis first_l = mode_basis_from_gram(mode_gram(D, kIllum));
+    const ModeBasis first_v = mode_basis_from_gram(mode_gram(D, kView));
+    m.illum_singular_values = first_l.singular_values;
+    m.view_singular_values = first_v.singular_values;
+    const Index rl = choose_rank(first_l.singular_values, o.illum_rank, budget, by_error);
+    const Index rv = choose_rank(first_v.singular_values, o.view_rank, budget, by_error);
+    const bool views_first = double(D.dim(kView)) / double(rv) >= double(D.dim(kIllum)) / double(rl);
+    if (views_first) {
+      m.U_view = first_v.U.leftCols(rv);
+      const Tensor Dv = mode_product(D, m.U_view.transpose(), kView);
+      const ModeBasis bl = mode_basis_from_gram(mode_gram(Dv, kIllum));
+      m.U_illum = bl.U.leftCols(by_error ? rank_for_energy(bl.singular_values, budget) : rl);
+      m.basis = mode_product(Dv, m.U_illum.transpose(), kIllum);
+    } else {
+      m.U_illum = first_l.U.leftCols(rl);
+      const Tensor Dl = mode_product(D, m.U_illum.transpose(), kIllum);
+      const ModeBasis bv = mode_basis_from_gram(mode_gram(Dl, kView));
+      m.U_view = bv.U.leftCols(by_error ? rank_for_energy(bv.singular_values, budget) : rv);
+      m.basis = mode_product(Dl, m.U_view.transpose(), kView);
+    }
+  }
+  // Orthonormal projections: ||D - D_hat||^2 = ||D||^2 - ||T||^2.
+  auto error_of = [&](const Tensor& basis) { return total > 0 ? std::sqrt(std::max(0.0, total - energy(basis)) / total) : 0.0; };
+  m.relative_error = error_of(m.basis);
+
+  if (o.method == Method::Hooi) {
+    const Index rl = m.U_illum.cols(), rv = m.U_view.cols();
+    for (int it = 0; it < o.hooi_iterations; ++it) {
+      const Tensor Dv = mode_product(D, m.U_view.transpose(), kView);
+      m.U_illum = mode_basis_from_gram(mode_gram(Dv, kIllum)).U.leftCols(rl);
+      const Tensor Dl = mode_product(D, m.U_illum.transpose(), kIllum);
+      m.U_view = mode_basis_from_gram(mode_gram(Dl, kView)).U.leftCols(rv);
+      m.basis = mode_product(Dl, m.U_view.transpose(), kView);
+      const double e = error_of(m.basis);
+      m.hooi_errors.push_back(e);
+      const bool converged = m.relative_error - e < o.hooi_tolerance;
+      m.relative_error = e;
+      if (converged) break;
+    }
+  }
+  return m;
+}
+
+Tensor reconstruct(const TensorTextures& m) {
+  return mode_product(mode_product(m.basis, m.U_illum, kIllum), m.U_view, kView);
+}
+
+}  // namespace btfkit::model

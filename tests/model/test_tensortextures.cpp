@@ -1,0 +1,116 @@
+// TensorTextures decompositions against what theory says: exact at the true multilinear rank,
+// ST-HOSVD's error equal to its discarded energy, HOOI never worse, ranks from a target error.
+#include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include "model/tensortextures.hpp"
+#include "sim/random.hpp"
+
+using namespace btfkit;
+using namespace btfkit::model;
+
+namespace {
+
+MatrixXf random_matrix(Index r, Index c, std::uint64_t seed) {
+  MatrixXf m(r, c);
+  for (Index k = 0; k < m.size(); ++k) m.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
+  return m;
+}
+
+Tensor random_tensor(std::vector<Index> shape, std::uint64_t seed) {
+  Tensor t(std::move(shape));
+  for (Index k = 0; k < t.size(); ++k) t.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
+  return t;
+}
+
+// Multilinear rank (., 2, 3) plus optional noise.
+Tensor low_rank(double noise) {
+  const Tensor G = random_tensor({200, 2, 3}, 1);
+  Tensor D = mode_product(mode_product(G, random_matrix(9, 2, 2), 1), random_matrix(7, 3, 3), 2);
+  const Tensor N = random_tensor(D.shape(), 4);
+  for (Index k = 0; k < D.size(); ++k) D.data()[k] += float(noise * N.data()[k]);
+  return D;
+}
+
+double brute_error(const Tensor& D, const TensorTextures& m) { return relative_error(reconstruct(m), D); }
+
+}  // namespace
+
+TEST_CASE("at the true multilinear rank every method is exact", "[model][tensortextures]") {
+  const Tensor D = low_rank(0);
+  for (Method method : {Method::Hosvd, Method::StHosvd, Method::Hooi}) {
+    DecompositionOptions o;
+    o.method = method;
+    o.illum_rank = 2;
+    o.view_rank = 3;
+    const TensorTextures m = decompose(D, o);
+    CHECK(m.basis.shape() == std::vector<Index>{200, 2, 3});
+    CHECK(brute_error(D, m) < 1e-5);
+    CHECK(m.relative_error < 1e-3);  // from energies: sqrt of a difference, so less precise
+    REQUIRE(m.illum_singular_values.size() == 9);
+    CHECK(m.illum_singular_values[2] < 1e-3 * m.illum_singular_values[0]);
+    CHECK(m.view_singular_values[3] < 1e-3 * m.view_singular_values[0]);
+  }
+  CHECK_THROWS_WITH(parse_method("tucker"), Catch::Matchers::Contains("hosvd, sthosvd or hooi"));
+}
+
+TEST_CASE("full rank: the efficient route reproduces the data like the textbook N-mode SVD", "[model][tensortextures]") {
+  const Tensor D = random_tensor({50, 6, 5}, 9);
+  const TensorTextures m = decompose(D, {Method::Hosvd, 0, 0, 0, 10, 1e-7});
+  const NModeSvd s = hosvd_textbook(D);
+  CHECK(brute_error(D, m) < 1e-5);
+  for (size_t k = 0; k < 6; ++k) CHECK(m.illum_singular_values[k] == Approx(s.modes[1].singular_values[k]).epsilon(1e-5));
+}
+
+TEST_CASE("ST-HOSVD: the error equals the discarded energy, and the energy error equals the brute force one", "[model][tensortextures]") {
+  const Tensor D = low_rank(0.3);
+  DecompositionOptions o;
+  o.illum_rank = 3;
+  o.view_rank = 2;
+  const TensorTextures m = decompose(D, o);
+  double total = 0;
+  for (float v : D.values()) total += double(v) * v;
+  // Views first here (7/2 > 9/3): discarded view energy of D, then illumination energy of D x3 Uv^T.
+  const ModeBasis bv = mode_basis_from_gram(mode_gram(D, 2));
+  const ModeBasis bl = mode_basis_from_gram(mode_gram(mode_product(D, bv.U.leftCols(2).transpose(), 2), 1));
+  double dropped = 0;
+  for (size_t k = 2; k < bv.singular_values.size(); ++k) dropped += std::pow(bv.singular_values[k], 2);
+  for (size_t k = 3; k < bl.singular_values.size(); ++k) dropped += std::pow(bl.singular_values[k], 2);
+  CHECK(m.relative_error == Approx(std::sqrt(dropped / total)).epsilon(1e-4));
+  CHECK(brute_error(D, m) == Approx(m.relative_error).epsilon(1e-3));
+}
+
+TEST_CASE("HOOI never increases the error and ends no worse than ST-HOSVD", "[model][tensortextures]") {
+  const Tensor D = random_tensor({300, 8, 8}, 11);  // no low-rank structure: HOOI has work to do
+  DecompositionOptions o;
+  o.illum_rank = 3;
+  o.view_rank = 3;
+  const double st = decompose(D, o).relative_error;
+  o.method = Method::Hooi;
+  o.hooi_iterations = 20;
+  o.hooi_tolerance = 0;
+  const TensorTextures h = decompose(D, o);
+  REQUIRE(h.hooi_errors.size() >= 2);
+  double previous = st;
+  for (double e : h.hooi_errors) {
+    CHECK(e <= previous + 1e-7);
+    previous = e;
+  }
+  CHECK(h.relative_error <= st + 1e-7);
+  CHECK(brute_error(D, h) == Approx(h.relative_error).epsilon(1e-3));
+}
+
+TEST_CASE("ranks from a target error meet it with the fewest components", "[model][tensortextures]") {
+  const Tensor D = low_rank(0.05);
+  for (double target : {0.5, 0.2, 0.1, 0.03}) {
+    DecompositionOptions o;
+    o.target_error = target;
+    const TensorTextures m = decompose(D, o);
+    INFO("target " << target << ": ranks " << m.U_illum.cols() << ", " << m.U_view.cols() << ", error " << m.relative_error);
+    CHECK(brute_error(D, m) <= target + 1e-6);
+  }
+  CHECK(rank_for_energy({3, 2, 1}, 1.0) == 2);   // dropping 1^2 = 1 fits the budget
+  CHECK(rank_for_energy({3, 2, 1}, 4.9) == 2);   // 1 + 4 = 5 does not
+  CHECK(rank_for_energy({3, 2, 1}, 100) == 1);   // never below one component
+}
