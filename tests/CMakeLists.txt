@@ -17,7 +17,7 @@ endfunction()
 
 btfkit_test_suite(core DEPS btfkit_core)
 btfkit_test_suite(sim DEPS btfkit_sim btfkit_core)
-btfkit_test_suite(model DEPS btfkit_model btfkit_core)
+btfkit_test_suite(model DEPS btfkit_model btfkit_sim btfkit_core)
 btfkit_test_suite(rectify DEPS btfkit_rectify btfkit_sim btfkit_core)
 btfkit_test_suite(cli DEPS btfkit_core nlohmann_json::nlohmann_json)
 
