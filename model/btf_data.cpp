@@ -1,0 +1,74 @@
+#include "model/btf_data.hpp"
+
+#include <atomic>
+#include <mutex>
+
+#include "core/error.hpp"
+#include "core/image.hpp"
+#include "core/parallel.hpp"
+
+namespace btfkit::model {
+
+BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views, int threads) {
+  if (images.empty()) throw Error("BTF data: no images");
+  if (lights < 1 || views < 1) throw Error("BTF data: the grid needs at least one light and one view");
+  // The first image fixes the texture size.
+  const Image first = load_image(images[0].texture);
+  BtfData b;
+  b.width = first.width;
+  b.height = first.height;
+  b.channels = first.channels;
+  const Index T = Index(b.width) * b.height * b.channels;
+  b.D = Tensor({T, lights, views});
+  b.light_dirs.assign(size_t(lights), Eigen::Vector3d::Zero());
+  b.view_dirs.assign(size_t(views), Eigen::Vector3d::Zero());
+  std::vector<char> present(size_t(lights) * size_t(views), 0);
+  // Per texel: sum and count of valid values, for filling holes with the texel's mean.
+  std::vector<double> sum(size_t(T), 0.0);
+  std::vector<int> count(size_t(T), 0);
+  // Holes are recorded sparsely (cell, texel): a dense flag per tensor entry would add a quarter
+  // of the tensor's size to the peak memory.
+  std::vector<std::pair<size_t, Index>> holes;
+  std::mutex mutex;
+  parallel_for(images.size(), threads, [&](size_t i) {
+    const BtfImage& im = images[i];
+    if (im.light < 0 || im.light >= lights || im.view < 0 || im.view >= views)
+      throw Error("BTF data: image (light " + std::to_string(im.light) + ", view " + std::to_string(im.view) +
+                  ") is outside the " + std::to_string(lights) + " x " + std::to_string(views) + " grid");
+    const Image tex = i == 0 ? first : load_image(im.texture);
+    if (tex.width != b.width || tex.height != b.height || tex.channels != b.channels)
+      throw FileError(im.texture, "is " + std::to_string(tex.width) + "x" + std::to_string(tex.height) +
+                                      " but the first texture is " + std::to_string(b.width) + "x" + std::to_string(b.height));
+    Image mask;
+    if (!im.mask.empty()) mask = load_image(im.mask);
+    const size_t cell = size_t(im.light) + size_t(lights) * size_t(im.view);
+    float* dst = b.D.data() + Index(cell) * T;
+    std::copy(tex.pixels.begin(), tex.pixels.end(), dst);
+    std::lock_guard lock(mutex);
+    if (present[cell]) throw FileError(im.texture, "a second image for the same light and view");
+    present[cell] = 1;
+    b.light_dirs[size_t(im.light)] = im.light_dir;
+    b.view_dirs[size_t(im.view)] = im.view_dir;
+    for (Index t = 0; t < T; ++t) {
+      if (!mask.empty() && mask.pixels[size_t(t / b.channels)] < 0.5f) {
+        holes.push_back({cell, t});
+        continue;
+      }
+      sum[size_t(t)] += dst[t];
+      ++count[size_t(t)];
+    }
+  });
+  auto mean = [&](Index t) { return count[size_t(t)] ? float(sum[size_t(t)] / count[size_t(t)]) : 0.0f; };
+  for (const auto& [cell, t] : holes) b.D.data()[Index(cell) * T + t] = mean(t);
+  b.filled_values = long(holes.size());
+  for (size_t cell = 0; cell < present.size(); ++cell) {
+    if (present[cell]) continue;
+    ++b.missing_images;
+    float* dst = b.D.data() + Index(cell) * T;
+    for (Index t = 0; t < T; ++t) dst[t] = mean(t);
+    b.filled_values += long(T);
+  }
+  return b;
+}
+
+}  // namespace btfkit::model

@@ -1,0 +1,39 @@
+#pragma once
+// The data tensor of a measured BTF: texels x illuminations x views, texels = rows x cols x
+// channels in image order (channel fastest, then column, then row), so each image is copied in
+// as it is stored. Assembled from a list of images on a grid (the CLI makes it from a rectified
+// set or a Bonn folder: model/ knows no file format but images), decoded in parallel.
+//
+// Missing data: a texel whose mask is 0 in an image (outside the photo, or saturated), and every
+// texel of an image that was rejected or absent from the grid, is filled with that texel's mean
+// over the images where it is valid (0 if it never is). `filled_values` counts them, so a model
+// built from many holes says so.
+#include <filesystem>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "model/tensor.hpp"
+
+namespace btfkit::model {
+
+struct BtfData {
+  Tensor D;                                  // texels x lights x views
+  int width = 0, height = 0, channels = 0;   // of each texture
+  std::vector<Eigen::Vector3d> light_dirs;   // per light index (unit, sample frame)
+  std::vector<Eigen::Vector3d> view_dirs;    // per view index
+  long filled_values = 0;                    // tensor entries filled as described above
+  long missing_images = 0;                   // (light, view) cells with no accepted image
+};
+
+struct BtfImage {
+  int light = 0, view = 0;                   // grid position
+  Eigen::Vector3d light_dir, view_dir;       // unit, sample frame
+  std::filesystem::path texture, mask;       // mask may be empty (all valid)
+};
+
+// Assembles the tensor from images on a (lights x views) grid. Throws btfkit::Error / FileError
+// for images of different sizes or unreadable files.
+BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views, int threads = 0);
+
+}  // namespace btfkit::model

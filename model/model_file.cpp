@@ -1,0 +1,158 @@
+#include "model/model_file.hpp"
+
+#include <cstring>
+
+#include "core/atomic_file.hpp"
+#include "core/checksum.hpp"
+#include "core/error.hpp"
+#include "core/json_io.hpp"
+
+namespace btfkit::model {
+namespace {
+
+constexpr char kMagic[9] = "BTFKITM1";
+constexpr size_t kAlign = 64;
+
+size_t aligned(size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
+
+// Row-major (C order) copy of a column-major matrix.
+std::vector<float> c_order(const MatrixXf& m) {
+  std::vector<float> out(size_t(m.size()));
+  Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(out.data(), m.rows(), m.cols()) = m;
+  return out;
+}
+
+MatrixXf from_c_order(const float* p, Index rows, Index cols) {
+  return Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(p, rows, cols);
+}
+
+nlohmann::json dirs_json(const std::vector<Eigen::Vector3d>& d) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& v : d) a.push_back(json_vec3(v));
+  return a;
+}
+
+}  // namespace
+
+void save_model(const std::filesystem::path& path, const Model& m) {
+  const TensorTextures& t = m.tt;
+  const Index T = t.basis.dim(0), Rl = t.basis.dim(1), Rv = t.basis.dim(2);
+  if (T != Index(m.width) * m.height * m.channels) throw Error("model: basis texels do not match the texture size");
+  struct Blob {
+    std::string name;
+    std::vector<Index> shape;
+    const float* data;
+    size_t count;
+  };
+  const std::vector<float> ul = c_order(t.U_illum), uv = c_order(t.U_view);
+  // The basis buffer is texel-fastest: in C order that is [R_view, R_illum, height, width, channels].
+  const std::vector<Blob> blobs = {
+      {"basis", {Rv, Rl, m.height, m.width, m.channels}, t.basis.data(), size_t(t.basis.size())},
+      {"U_illum", {t.U_illum.rows(), t.U_illum.cols()}, ul.data(), ul.size()},
+      {"U_view", {t.U_view.rows(), t.U_view.cols()}, uv.data(), uv.size()}};
+  nlohmann::json header = {{"format", "btfkit-model"},
+                           {"version", 1},
+                           {"kind", "tensortextures"},
+                           {"texture", {{"width", m.width}, {"height", m.height}, {"channels", m.channels}}},
+                           {"ranks", {{"illum", Rl}, {"view", Rv}}},
+                           {"relative_error", t.relative_error},
+                           {"singular_values", {{"illum", t.illum_singular_values}, {"view", t.view_singular_values}}},
+                           {"light_dirs", dirs_json(m.light_dirs)},
+                           {"view_dirs", dirs_json(m.view_dirs)},
+                           {"metadata", m.metadata}};
+  // Offsets depend on the header's length, which depends on the offsets' digits: reserve room.
+  size_t offset = 0;
+  nlohmann::json list = nlohmann::json::array();
+  for (const auto& b : blobs) {
+    offset = aligned(offset);
+    list.push_back({{"name", b.name}, {"dtype", "<f4"}, {"shape", b.shape}, {"offset", offset}, {"bytes", b.count * 4}});
+    offset += b.count * 4;
+  }
+  std::string payload(offset, '\0');
+  for (size_t i = 0; i < blobs.size(); ++i)
+    std::memcpy(payload.data() + list[i]["offset"].get<size_t>(), blobs[i].data, blobs[i].count * 4);
+  header["sha256"] = sha256_hex(payload);
+  // Offsets in the file are from its start: header first, padded to the alignment.
+  header["blobs"] = list;
+  std::string text = header.dump();
+  const size_t data_start = aligned(16 + text.size() + 64);  // room for the offsets' growth
+  for (auto& b : header["blobs"]) b["offset"] = b["offset"].get<size_t>() + data_start;
+  header["data_offset"] = data_start;
+  text = header.dump();
+  if (16 + text.size() > data_start) throw Error("model: header grew past its reserved space");
+  std::string file(data_start, '\0');
+  std::memcpy(file.data(), kMagic, 8);
+  const std::uint64_t n = text.size();
+  for (int k = 0; k < 8; ++k) file[size_t(8 + k)] = char((n >> (8 * k)) & 0xff);
+  std::memcpy(file.data() + 16, text.data(), text.size());
+  file += payload;
+  write_file_atomically(path, file);
+}
+
+Model load_model(const std::filesystem::path& path) {
+  const std::string file = read_file(path);
+  if (file.size() < 16 || std::memcmp(file.data(), kMagic, 8) != 0)
+    throw FileError(path, "not a btfkit model (bad magic)");
+  std::uint64_t n = 0;
+  for (int k = 0; k < 8; ++k) n |= std::uint64_t(static_cast<unsigned char>(file[size_t(8 + k)])) << (8 * k);
+  if (16 + n > file.size()) throw FileError(path, "truncated (header runs past the end of the file)");
+  nlohmann::json h;
+  try {
+    h = nlohmann::json::parse(file.substr(16, n));
+  } catch (const std::exception& e) {
+    throw FileError(path, std::string("corrupt header: ") + e.what());
+  }
+  try {
+    if (h.value("format", "") != "btfkit-model") throw Error("not a btfkit model");
+    if (h.value("version", 0) != 1) throw Error("unsupported model version " + h.value("version", nlohmann::json(0)).dump());
+    const size_t data_start = json_field<size_t>(h, "data_offset", "model");
+    if (data_start > file.size()) throw Error("truncated (no array data)");
+    if (sha256_hex(std::string_view(file).substr(data_start)) != json_field<std::string>(h, "sha256", "model"))
+      throw Error("checksum mismatch: the array data is damaged or truncated");
+    Model m;
+    const auto tex = json_field<nlohmann::json>(h, "texture", "model");
+    m.width = json_field<int>(tex, "width", "model texture");
+    m.height = json_field<int>(tex, "height", "model texture");
+    m.channels = json_field<int>(tex, "channels", "model texture");
+    auto blob = [&](const char* name, size_t dims) {
+      for (const auto& b : json_field<nlohmann::json>(h, "blobs", "model")) {
+        if (b.value("name", "") != name) continue;
+        const auto shape = json_field<std::vector<Index>>(b, "shape", "model blob");
+        const size_t offset = json_field<size_t>(b, "offset", "model blob"), bytes = json_field<size_t>(b, "bytes", "model blob");
+        size_t count = 1;
+        for (Index d : shape) count *= size_t(d);
+        if (shape.size() != dims || count * 4 != bytes || offset + bytes > file.size())
+          throw Error(std::string("array '") + name + "' has a bad shape or lies outside the file");
+        return std::pair{shape, reinterpret_cast<const float*>(file.data() + offset)};
+      }
+      throw Error(std::string("no array '") + name + "'");
+    };
+    const auto [bs, bp] = blob("basis", 5);
+    const auto [ls, lp] = blob("U_illum", 2);
+    const auto [vs, vp] = blob("U_view", 2);
+    const Index T = bs[2] * bs[3] * bs[4];
+    if (bs[2] != m.height || bs[3] != m.width || bs[4] != m.channels || ls[1] != bs[1] || vs[1] != bs[0])
+      throw Error("array shapes disagree with each other");
+    m.tt.basis = Tensor({T, bs[1], bs[0]});
+    std::memcpy(m.tt.basis.data(), bp, size_t(m.tt.basis.size()) * 4);
+    m.tt.U_illum = from_c_order(lp, ls[0], ls[1]);
+    m.tt.U_view = from_c_order(vp, vs[0], vs[1]);
+    m.tt.relative_error = h.value("relative_error", 0.0);
+    m.tt.illum_singular_values = h["singular_values"].value("illum", std::vector<double>{});
+    m.tt.view_singular_values = h["singular_values"].value("view", std::vector<double>{});
+    for (const auto& d : json_field<std::vector<std::array<double, 3>>>(h, "light_dirs", "model"))
+      m.light_dirs.emplace_back(d[0], d[1], d[2]);
+    for (const auto& d : json_field<std::vector<std::array<double, 3>>>(h, "view_dirs", "model"))
+      m.view_dirs.emplace_back(d[0], d[1], d[2]);
+    if (Index(m.light_dirs.size()) != ls[0] || Index(m.view_dirs.size()) != vs[0])
+      throw Error("direction lists disagree with the mode matrices");
+    m.metadata = h.value("metadata", nlohmann::json::object());
+    return m;
+  } catch (const FileError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw FileError(path, e.what());
+  }
+}
+
+}  // namespace btfkit::model
