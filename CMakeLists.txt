@@ -47,7 +47,7 @@ btfkit_module(sim DEPS btfkit_core apriltag::apriltag apriltag::apriltag-utils)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(btfkit ${cli_sources})
-target_link_libraries(btfkit PRIVATE btfkit_rectify btfkit_sim btfkit_core CLI11::CLI11)
+target_link_libraries(btfkit PRIVATE btfkit_model btfkit_rectify btfkit_sim btfkit_core CLI11::CLI11)
 
 if(BTFKIT_BUILD_TESTS)
   enable_testing()

@@ -14,5 +14,8 @@ struct Command {
 Command add_sim_command(CLI::App& app);
 Command add_info_command(CLI::App& app);
 Command add_rectify_command(CLI::App& app);
+Command add_build_command(CLI::App& app);
+Command add_synth_command(CLI::App& app);
+Command add_eval_command(CLI::App& app);
 
 }  // namespace btfkit::cli

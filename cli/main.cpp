@@ -10,6 +10,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "btfkit 0.1.0");
   const btfkit::cli::Command commands[] = {btfkit::cli::add_sim_command(app),
                                            btfkit::cli::add_rectify_command(app),
+                                           btfkit::cli::add_build_command(app),
+                                           btfkit::cli::add_synth_command(app),
+                                           btfkit::cli::add_eval_command(app),
                                            btfkit::cli::add_info_command(app)};
   if (argc < 2) {  // no subcommand: show what there is rather than a bare complaint
     std::fprintf(stderr, "%s", app.help().c_str());

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "core/image.hpp"
 #include "model/tensor.hpp"
 
 namespace btfkit::model {
@@ -30,6 +31,7 @@ struct BtfImage {
   int light = 0, view = 0;                   // grid position
   Eigen::Vector3d light_dir, view_dir;       // unit, sample frame
   std::filesystem::path texture, mask;       // mask may be empty (all valid)
+  Transfer transfer = Transfer::Auto;        // how to decode the texture (Bonn's JPEGs are sRGB)
 };
 
 // Assembles the tensor from images on a (lights x views) grid. Throws btfkit::Error / FileError

@@ -34,7 +34,7 @@ const char* kSmall = "--views 2 --lights 2 --width 200 --height 150 --supersampl
 
 TEST_CASE("every command has --help", "[cli]") {
   btfkit::test::TempDir dir("cli-help");
-  for (const char* cmd : {"", "sim", "rectify", "info"}) {
+  for (const char* cmd : {"", "sim", "rectify", "build", "synth", "eval", "info"}) {
     const Result r = run(std::string(cmd) + " --help", dir.path);
     INFO(cmd);
     CHECK(r.code == 0);
@@ -153,5 +153,39 @@ TEST_CASE("btfkit rectify: bad arguments and a bad board file are one-line error
     CHECK(r.code == 1);
     CHECK_THAT(r.err, StartsWith("btfkit: error: ") && Contains("board.json") && Contains("tags[0]") && Contains("4 points"));
     CHECK_FALSE(fs::exists(out));
+  }
+}
+
+TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli][model]") {
+  btfkit::test::TempDir dir("cli-model");
+  const std::string s = (dir.path / "s").string(), r = (dir.path / "r").string(), m = (dir.path / "m.btfm").string();
+  REQUIRE(run("sim --out " + s + " --views 5 --lights 8 --width 640 --height 480 --supersampling 2 --texels-per-mm 1 -q", dir.path).code == 0);
+  REQUIRE(run("rectify " + s + " --out " + r + " --texels-per-mm 1 -q", dir.path).code == 0);
+  const Result b = run("build " + r + " --out " + m + " --ranks 0,5,4 --json", dir.path);
+  REQUIRE(b.code == 0);
+  const auto j = nlohmann::json::parse(b.out);
+  CHECK(j["ranks"]["illum"] == 5);
+  CHECK(j["ranks"]["view"] == 4);
+  CHECK(j["singular_values"]["illum"].size() == 8);  // all of them, not only the kept ones
+  CHECK(j["singular_values"]["view"].size() == 5);
+  CHECK(j["relative_error"].get<double>() < 0.5);
+  CHECK(j["storage_bytes"].get<double>() < j["data_bytes"].get<double>());
+  const Result e = run("eval " + m + " " + r + " --json --holdout 2", dir.path);
+  REQUIRE(e.code == 0);
+  const auto ev = nlohmann::json::parse(e.out);
+  CHECK(ev["images"] == 40);
+  CHECK(ev["tensortextures"]["rmse"].get<double>() > 0);
+  CHECK(ev["held_out_lights"]["lights"].size() == 2);
+  const Result y = run("synth " + m + " --view 30,45 --light 20,100 --out " + (dir.path / "t.exr").string(), dir.path);
+  CHECK(y.code == 0);
+  CHECK(fs::exists(dir.path / "t.exr"));
+  SECTION("bad ranks and directions are one-line errors") {
+    const Result bad = run("build " + r + " --out " + m + " --ranks 5,3", dir.path);
+    CHECK(bad.code == 1);
+    CHECK_THAT(bad.err, StartsWith("btfkit: error: ") && Contains("texel,illum,view"));
+    const Result dir_bad = run("synth " + m + " --view 95,0 --light 0,0 --out " + (dir.path / "u.exr").string(), dir.path);
+    CHECK(dir_bad.code == 1);
+    CHECK_THAT(dir_bad.err, Contains("theta,phi"));
+    CHECK_FALSE(fs::exists(dir.path / "u.exr"));
   }
 }

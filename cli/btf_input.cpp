@@ -1,0 +1,42 @@
+#include "cli/btf_input.hpp"
+
+#include <algorithm>
+
+#include "core/bonn_btf.hpp"
+#include "core/error.hpp"
+#include "rectify/rectified_set.hpp"
+
+namespace btfkit::cli {
+namespace fs = std::filesystem;
+
+model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, std::string& kind) {
+  std::vector<model::BtfImage> images;
+  int lights = 0, views = 0;
+  if (fs::exists(input / "manifest.json")) {
+    kind = "rectified set";
+    const rectify::RectifiedSet set = rectify::read_rectified_set(input, true);
+    for (const auto& r : set.records) {
+      if (!r.accepted) continue;
+      const auto& c = r.context;
+      if (!c.view || !c.light || !c.view_dir || !c.light_dir)
+        throw FileError(input, "image " + r.source + " has no view and light directions (a set of plain photos "
+                                "cannot be modelled; rectify a capture session)");
+      if (*c.light < 0) continue;  // dark frames
+      images.push_back({*c.light, *c.view, *c.light_dir, *c.view_dir, input / r.texture, input / r.mask, Transfer::Linear});
+      lights = std::max(lights, *c.light + 1);
+      views = std::max(views, *c.view + 1);
+    }
+    if (images.empty()) throw FileError(input, "no accepted images to model");
+  } else if (fs::is_directory(input)) {
+    kind = "Bonn folder";
+    const BonnSet set = read_bonn_folder(input);
+    for (const auto& e : set.entries) images.push_back({e.light, e.view, e.light_dir, e.view_dir, e.file, {}, o.transfer});
+    lights = int(set.light_dirs.size());
+    views = int(set.view_dirs.size());
+  } else {
+    throw FileError(input, "neither a rectified set (manifest.json) nor a folder of Bonn BTF images");
+  }
+  return model::assemble_btf(images, lights, views, o.threads);
+}
+
+}  // namespace btfkit::cli

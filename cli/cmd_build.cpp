@@ -1,0 +1,111 @@
+// btfkit build: the TensorTextures model of a rectified set or a Bonn BTF folder.
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/btf_input.hpp"
+#include "cli/commands.hpp"
+#include "cli/format.hpp"
+#include "core/error.hpp"
+#include "model/model_file.hpp"
+
+namespace btfkit::cli {
+
+Command add_build_command(CLI::App& app) {
+  struct Options {
+    std::string input, out, ranks, method = "sthosvd", transfer = "auto";
+    double target_error = 0;
+    int threads = 0;
+    bool json = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand("build", "Build a TensorTextures model (N-mode SVD) from a rectified set or a Bonn folder");
+  sub->add_option("INPUT", o->input, "Rectified set directory, or a folder of Bonn BTF images")->required();
+  sub->add_option("--out", o->out, "Model file to write (.btfm)")->required();
+  sub->add_option("--ranks", o->ranks, "Ranks kept: texel,illum,view (0 = all; texel must be 0 for now)");
+  sub->add_option("--target-error", o->target_error, "Instead of ranks: the largest relative error allowed")
+      ->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--method", o->method, "hosvd, sthosvd (default) or hooi")->check(CLI::IsMember({"hosvd", "sthosvd", "hooi"}));
+  sub->add_option("--transfer", o->transfer, "Bonn images' transfer curve: auto (sRGB for 8-bit), srgb, linear")
+      ->check(CLI::IsMember({"auto", "srgb", "linear"}));
+  sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
+  return {sub, [o] {
+            const auto start = std::chrono::steady_clock::now();
+            model::DecompositionOptions d;
+            d.method = model::parse_method(o->method);
+            d.target_error = o->target_error;
+            if (!o->ranks.empty()) {
+              if (o->target_error > 0) throw Error("build: give --ranks or --target-error, not both");
+              std::stringstream ss(o->ranks);
+              std::string part;
+              std::vector<long> r;
+              while (std::getline(ss, part, ',')) {
+                try {
+                  r.push_back(std::stol(part));
+                } catch (const std::exception&) {
+                  throw Error("build: --ranks must be three numbers texel,illum,view, not '" + o->ranks + "'");
+                }
+              }
+              if (r.size() != 3 || r[0] < 0 || r[1] < 0 || r[2] < 0)
+                throw Error("build: --ranks must be three non-negative numbers texel,illum,view");
+              if (r[0] != 0) throw Error("build: truncating the texel mode is not implemented yet; use 0 for it");
+              d.illum_rank = r[1];
+              d.view_rank = r[2];
+            }
+            BtfInputOptions in;
+            in.threads = o->threads;
+            in.transfer = o->transfer == "srgb" ? Transfer::SRGB : o->transfer == "linear" ? Transfer::Linear : Transfer::Auto;
+            std::string kind;
+            const model::BtfData data = load_btf_input(o->input, in, kind);
+            const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            model::Model m;
+            m.tt = model::decompose(data.D, d);
+            m.width = data.width;
+            m.height = data.height;
+            m.channels = data.channels;
+            m.light_dirs = data.light_dirs;
+            m.view_dirs = data.view_dirs;
+            const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            m.metadata = {{"source", o->input}, {"source_kind", kind}, {"method", o->method},
+                          {"filled_values", data.filled_values}, {"missing_images", data.missing_images}};
+            model::save_model(o->out, m);
+            const auto& t = m.tt;
+            const std::uint64_t storage = std::uint64_t(t.basis.size() + t.U_illum.size() + t.U_view.size()) * 4;
+            const std::uint64_t data_bytes = std::uint64_t(data.D.size()) * 4;
+            if (o->json) {
+              nlohmann::json j = {{"out", o->out}, {"input", o->input}, {"input_kind", kind}, {"method", o->method},
+                                  {"texels", data.D.dim(0)}, {"lights", data.D.dim(1)}, {"views", data.D.dim(2)},
+                                  {"ranks", {{"texel", data.D.dim(0)}, {"illum", t.U_illum.cols()}, {"view", t.U_view.cols()}}},
+                                  {"singular_values", {{"illum", t.illum_singular_values}, {"view", t.view_singular_values}}},
+                                  {"storage_bytes", storage}, {"data_bytes", data_bytes},
+                                  {"relative_error", t.relative_error}, {"hooi_errors", t.hooi_errors},
+                                  {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
+                                  {"seconds", {{"load", load_s}, {"total", total_s}}}};
+              std::printf("%s\n", j.dump(2).c_str());
+              return 0;
+            }
+            std::printf("btfkit build: %s %s -> %s (%s)\n", kind.c_str(), o->input.c_str(), o->out.c_str(), o->method.c_str());
+            std::printf("  data       %ld texels (%dx%dx%d) x %ld lights x %ld views, %s", long(data.D.dim(0)), data.width,
+                        data.height, data.channels, long(data.D.dim(1)), long(data.D.dim(2)), format_bytes(data_bytes).c_str());
+            if (data.filled_values) std::printf(", %ld values filled (masked or missing)", data.filled_values);
+            std::printf("\n  ranks      illum %ld of %ld, view %ld of %ld (texel mode kept whole)\n", long(t.U_illum.cols()),
+                        long(data.D.dim(1)), long(t.U_view.cols()), long(data.D.dim(2)));
+            auto print_sv = [](const char* name, const std::vector<double>& sv) {
+              std::printf("  sv %-7s", name);
+              for (size_t k = 0; k < sv.size(); ++k) std::printf("%s%.4g", k ? " " : " ", sv[k]);
+              std::printf("\n");
+            };
+            print_sv("illum", t.illum_singular_values);
+            print_sv("view", t.view_singular_values);
+            std::printf("  storage    %s (%.1f%% of the data)\n", format_bytes(storage).c_str(), 100.0 * double(storage) / double(data_bytes));
+            std::printf("  error      %.5f relative (RMS over the input)\n", t.relative_error);
+            std::printf("  time       %s (load %s)\n", format_duration(total_s).c_str(), format_duration(load_s).c_str());
+            return 0;
+          }};
+}
+
+}  // namespace btfkit::cli

@@ -1,0 +1,146 @@
+// btfkit eval: how well a model reproduces its data, against PCA at the same storage, and how well
+// it predicts directions it was not built from.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/btf_input.hpp"
+#include "cli/commands.hpp"
+#include "core/error.hpp"
+#include "model/model_file.hpp"
+#include "model/pca.hpp"
+#include "model/synthesis.hpp"
+
+namespace btfkit::cli {
+namespace {
+
+using model::Index;
+
+double rmse_slice(const model::Tensor& a, const model::Tensor& b, Index light, Index view) {
+  const Index T = a.dim(0);
+  const float* pa = a.data() + (light + a.dim(1) * view) * T;
+  const float* pb = b.data() + (light + b.dim(1) * view) * T;
+  double sq = 0;
+  for (Index t = 0; t < T; ++t) sq += double(pa[t] - pb[t]) * (pa[t] - pb[t]);
+  return std::sqrt(sq / double(T));
+}
+
+double psnr(double rmse) { return rmse > 0 ? -20 * std::log10(rmse) : INFINITY; }
+
+// The data without one light.
+model::Tensor drop_light(const model::Tensor& D, Index light) {
+  model::Tensor out({D.dim(0), D.dim(1) - 1, D.dim(2)});
+  const Index T = D.dim(0);
+  for (Index v = 0; v < D.dim(2); ++v)
+    for (Index l = 0, k = 0; l < D.dim(1); ++l) {
+      if (l == light) continue;
+      std::copy(D.data() + (l + D.dim(1) * v) * T, D.data() + (l + D.dim(1) * v + 1) * T, out.data() + (k + out.dim(1) * v) * T);
+      ++k;
+    }
+  return out;
+}
+
+}  // namespace
+
+Command add_eval_command(CLI::App& app) {
+  struct Options {
+    std::string model, input;
+    int holdout = 4, threads = 0;
+    bool json = false, per_image = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* sub = app.add_subcommand("eval", "Evaluate a model: error per image, PCA at matched storage, held-out directions");
+  sub->add_option("MODEL", o->model, "Model file (.btfm)")->required()->check(CLI::ExistingFile);
+  sub->add_option("INPUT", o->input, "The rectified set or Bonn folder it was built from")->required();
+  sub->add_option("--holdout", o->holdout, "Lights to leave out, one at a time, for the interpolation test (default 4)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_flag("--per-image", o->per_image, "Print every image's row, not only the summary");
+  sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_flag("--json", o->json, "Machine-readable results on stdout");
+  return {sub, [o] {
+            const model::Model m = model::load_model(o->model);
+            std::string kind;
+            BtfInputOptions in;
+            in.threads = o->threads;
+            const model::BtfData data = load_btf_input(o->input, in, kind);
+            const model::Tensor& D = data.D;
+            if (D.dim(0) != m.tt.basis.dim(0) || D.dim(1) != m.tt.U_illum.rows() || D.dim(2) != m.tt.U_view.rows())
+              throw Error("eval: the model's shape does not match " + o->input + " (was it built from it?)");
+            const model::Tensor tt = model::reconstruct(m.tt);
+            const Index storage = m.tt.basis.size() + m.tt.U_illum.size() + m.tt.U_view.size();
+            const Index images = D.dim(1) * D.dim(2);
+            const Index k = model::pca_components_for_storage(D.dim(0), images, storage);
+            const model::PcaModel pca = model::fit_pca(D, k);
+            const model::Tensor pr = model::reconstruct(pca, D.shape());
+            nlohmann::json rows = nlohmann::json::array();
+            double sq_tt = 0, sq_pca = 0;
+            for (Index v = 0; v < D.dim(2); ++v)
+              for (Index l = 0; l < D.dim(1); ++l) {
+                const double a = rmse_slice(tt, D, l, v), b = rmse_slice(pr, D, l, v);
+                sq_tt += a * a, sq_pca += b * b;
+                rows.push_back({{"light", l}, {"view", v}, {"tensortextures_rmse", a}, {"pca_rmse", b}});
+              }
+            const double rmse_tt = std::sqrt(sq_tt / double(images)), rmse_pca = std::sqrt(sq_pca / double(images));
+            // Leave-one-light-out: rebuild at the same ranks without it, predict it by interpolation.
+            nlohmann::json held = nlohmann::json::array();
+            double sq_held = 0;
+            const int n_held = std::min<int>(o->holdout, int(D.dim(1)) - 3);
+            for (int h = 0; h < n_held; ++h) {
+              const Index light = (h * D.dim(1)) / std::max(1, n_held) + D.dim(1) / (2 * std::max(1, n_held));
+              model::DecompositionOptions d;
+              d.illum_rank = std::min<Index>(m.tt.U_illum.cols(), D.dim(1) - 1);
+              d.view_rank = m.tt.U_view.cols();
+              model::Model part;
+              part.tt = model::decompose(drop_light(D, light), d);
+              part.width = m.width, part.height = m.height, part.channels = m.channels;
+              part.view_dirs = m.view_dirs;
+              for (Index l = 0; l < D.dim(1); ++l)
+                if (l != light) part.light_dirs.push_back(m.light_dirs[size_t(l)]);
+              const model::Synthesizer s(part);
+              double sq = 0;
+              bool clamped = false;
+              for (Index v = 0; v < D.dim(2); ++v) {
+                bool c = false;
+                const Image img = s.render(m.view_dirs[size_t(v)], m.light_dirs[size_t(light)], &c);
+                clamped |= c;
+                const float* truth = D.data() + (light + D.dim(1) * v) * D.dim(0);
+                for (Index t = 0; t < D.dim(0); ++t) sq += double(img.pixels[size_t(t)] - truth[t]) * (img.pixels[size_t(t)] - truth[t]);
+              }
+              const double r = std::sqrt(sq / double(D.dim(0) * D.dim(2)));
+              sq_held += r * r;
+              held.push_back({{"light", light}, {"rmse", r}, {"clamped", clamped}});
+            }
+            const double rmse_held = n_held > 0 ? std::sqrt(sq_held / n_held) : NAN;
+            if (o->json) {
+              nlohmann::json j = {{"model", o->model}, {"input", o->input}, {"images", images},
+                                  {"tensortextures", {{"rmse", rmse_tt}, {"psnr_db", psnr(rmse_tt)}, {"storage_floats", storage}}},
+                                  {"pca", {{"rmse", rmse_pca}, {"psnr_db", psnr(rmse_pca)}, {"components", k},
+                                           {"storage_floats", k * (D.dim(0) + images)}}},
+                                  {"held_out_lights", {{"rmse", rmse_held}, {"psnr_db", psnr(rmse_held)}, {"lights", held}}},
+                                  {"per_image", rows}};
+              std::printf("%s\n", j.dump(2).c_str());
+              return 0;
+            }
+            std::printf("btfkit eval: %s on %s (%ld images; RMSE in frame units, PSNR against full scale 1)\n",
+                        o->model.c_str(), o->input.c_str(), long(images));
+            if (o->per_image) {
+              std::printf("  %-6s %-6s %-14s %-14s\n", "light", "view", "TT RMSE", "PCA RMSE");
+              for (const auto& r : rows)
+                std::printf("  %-6ld %-6ld %-14.6f %-14.6f\n", r["light"].get<long>(), r["view"].get<long>(),
+                            r["tensortextures_rmse"].get<double>(), r["pca_rmse"].get<double>());
+            }
+            std::printf("  %-34s %-12s %-10s %s\n", "", "RMSE", "PSNR", "storage (floats)");
+            std::printf("  %-34s %-12.6f %-10.2f %ld\n", "TensorTextures, sampled images", rmse_tt, psnr(rmse_tt), long(storage));
+            std::printf("  %-34s %-12.6f %-10.2f %ld (%ld components)\n", "PCA at matched storage", rmse_pca, psnr(rmse_pca),
+                        long(k * (D.dim(0) + images)), long(k));
+            if (n_held > 0)
+              std::printf("  %-34s %-12.6f %-10.2f (%d lights left out, one at a time)\n", "TensorTextures, held-out lights",
+                          rmse_held, psnr(rmse_held), n_held);
+            return 0;
+          }};
+}
+
+}  // namespace btfkit::cli
