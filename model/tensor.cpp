@@ -4,6 +4,7 @@
 #include <numeric>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 
 namespace btfkit::model {
 
@@ -34,7 +35,21 @@ Index Tensor::after(size_t mode) const {
   return std::accumulate(shape_.begin() + long(mode) + 1, shape_.end(), Index(1), std::multiplies<>());
 }
 
-Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode) {
+namespace {
+// The buffer seen as `blocks` column-major (rows x cols) matrices; work is split into row
+// chunks of every block, so both many small blocks and one huge block parallelise.
+struct Chunk {
+  Index block, row, rows;
+};
+std::vector<Chunk> chunks(Index blocks, Index rows, Index chunk_rows) {
+  std::vector<Chunk> out;
+  for (Index k = 0; k < blocks; ++k)
+    for (Index r = 0; r < rows; r += chunk_rows) out.push_back({k, r, std::min(chunk_rows, rows - r)});
+  return out;
+}
+}  // namespace
+
+Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode, int threads) {
   if (mode >= A.modes()) throw Error("mode_product: mode " + std::to_string(mode) + " out of range");
   if (M.cols() != A.dim(mode))
     throw Error("mode_product: matrix has " + std::to_string(M.cols()) + " columns, mode " +
@@ -43,11 +58,14 @@ Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode) {
   shape[mode] = M.rows();
   Tensor B(shape);
   const Index lo = A.before(mode), hi = A.after(mode), I = A.dim(mode), J = M.rows();
-  for (Index k = 0; k < hi; ++k) {
-    const Eigen::Map<const MatrixXf> a(A.data() + k * lo * I, lo, I);
-    Eigen::Map<MatrixXf> b(B.data() + k * lo * J, lo, J);
-    b.noalias() = a * M.transpose();
-  }
+  const MatrixXf Mt = M.transpose();
+  const auto work = chunks(hi, lo, 4096);
+  parallel_for(work.size(), threads, [&](size_t i) {
+    const Chunk& c = work[i];
+    const Eigen::Map<const MatrixXf> a(A.data() + c.block * lo * I, lo, I);
+    Eigen::Map<MatrixXf> b(B.data() + c.block * lo * J, lo, J);
+    b.middleRows(c.row, c.rows).noalias() = a.middleRows(c.row, c.rows) * Mt;
+  });
   return B;
 }
 
@@ -61,20 +79,25 @@ MatrixXf unfold(const Tensor& A, size_t mode) {
   return out;
 }
 
-MatrixXd mode_gram(const Tensor& A, size_t mode) {
+MatrixXd mode_gram(const Tensor& A, size_t mode, int threads) {
   const Index lo = A.before(mode), hi = A.after(mode), I = A.dim(mode);
-  MatrixXd G = MatrixXd::Zero(I, I);
   // Each block is a lo x I matrix whose columns are pieces of mode-n fibres: G += a^T a. The
   // products run in float at GEMM speed over chunks of rows short enough that float sums stay
-  // exact to ~1e-6; chunks and blocks are summed in double (Grams square the condition number).
-  constexpr Index kChunk = 1024;
-  for (Index k = 0; k < hi; ++k) {
-    const Eigen::Map<const MatrixXf> a(A.data() + k * lo * I, lo, I);
-    for (Index r = 0; r < lo; r += kChunk) {
-      const auto rows = a.middleRows(r, std::min(kChunk, lo - r));
-      G += (rows.transpose() * rows).cast<double>();
-    }
-  }
+  // accurate to ~1e-6 (symmetric rank updates: half the flops); chunks are summed in double per
+  // worker, then across workers (Grams square the condition number).
+  constexpr Index kChunk = 4096;
+  const auto work = chunks(hi, lo, kChunk);
+  const int workers = std::max(1, std::min(resolve_thread_count(threads), int(work.size())));
+  std::vector<MatrixXd> partial(size_t(workers), MatrixXd::Zero(I, I));
+  parallel_for_workers(work.size(), workers, [&](size_t i, int w) {
+    const Chunk& c = work[i];
+    const Eigen::Map<const MatrixXf> a(A.data() + c.block * lo * I, lo, I);
+    MatrixXf g = MatrixXf::Zero(I, I);
+    g.selfadjointView<Eigen::Lower>().rankUpdate(a.middleRows(c.row, c.rows).transpose());
+    partial[size_t(w)] += g.selfadjointView<Eigen::Lower>().toDenseMatrix().cast<double>();
+  });
+  MatrixXd G = MatrixXd::Zero(I, I);
+  for (const auto& p : partial) G += p;
   return G;
 }
 

@@ -47,7 +47,8 @@ class Tensor {
 // B = A x_n M, M of size J x I_n: (A x_n M)(..., j, ...) = sum_i A(..., i, ...) M(j, i).
 // Computed block by block as GEMMs over the buffer (each block a before x I_n column-major
 // matrix), never forming the unfolding.
-Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode);
+// Parallel over row chunks (threads 0 = all cores).
+Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode, int threads = 0);
 
 // The mode-n unfolding A_(n): I_n x (product of the other dimensions), the other indices in
 // increasing mode order, the first fastest, so that (A x_n M)_(n) = M A_(n). A copy: for small
@@ -55,6 +56,6 @@ Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode);
 MatrixXf unfold(const Tensor& A, size_t mode);
 
 // A_(n) A_(n)^T accumulated in double, without forming A_(n): the Gram matrix of mode n.
-MatrixXd mode_gram(const Tensor& A, size_t mode);
+MatrixXd mode_gram(const Tensor& A, size_t mode, int threads = 0);
 
 }  // namespace btfkit::model

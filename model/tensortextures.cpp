@@ -3,15 +3,26 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "core/parallel.hpp"
 
 namespace btfkit::model {
 namespace {
 
 constexpr size_t kIllum = 1, kView = 2;
 
+// Sum of squares, in double, in parallel chunks (a pass over the whole tensor).
 double energy(const Tensor& t) {
+  constexpr Index kChunk = 1 << 20;
+  const Index chunks = (t.size() + kChunk - 1) / kChunk;
+  std::vector<double> part(size_t(chunks), 0.0);
+  parallel_for(size_t(chunks), 0, [&](size_t c) {
+    const Index lo = Index(c) * kChunk, hi = std::min(t.size(), lo + kChunk);
+    double e = 0;
+    for (Index k = lo; k < hi; ++k) e += double(t.data()[k]) * t.data()[k];
+    part[c] = e;
+  });
   double e = 0;
-  for (Index k = 0; k < t.size(); ++k) e += double(t.data()[k]) * t.data()[k];
+  for (double p : part) e += p;
   return e;
 }
 
@@ -89,8 +100,10 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
   if (o.method == Method::Hooi) {
     const Index rl = m.U_illum.cols(), rv = m.U_view.cols();
     for (int it = 0; it < o.hooi_iterations; ++it) {
-      const Tensor Dv = mode_product(D, m.U_view.transpose(), kView);
-      m.U_illum = mode_basis_from_gram(mode_gram(Dv, kIllum)).U.leftCols(rl);
+      {  // scoped: one partial projection alive at a time (peak memory)
+        const Tensor Dv = mode_product(D, m.U_view.transpose(), kView);
+        m.U_illum = mode_basis_from_gram(mode_gram(Dv, kIllum)).U.leftCols(rl);
+      }
       const Tensor Dl = mode_product(D, m.U_illum.transpose(), kIllum);
       m.U_view = mode_basis_from_gram(mode_gram(Dl, kView)).U.leftCols(rv);
       m.basis = mode_product(Dl, m.U_view.transpose(), kView);
