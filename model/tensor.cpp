@@ -59,7 +59,7 @@ Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode, int threads
   Tensor B(shape);
   const Index lo = A.before(mode), hi = A.after(mode), I = A.dim(mode), J = M.rows();
   const MatrixXf Mt = M.transpose();
-  const auto work = chunks(hi, lo, 4096);
+  const auto work = chunks(hi, lo, 32768);  // long row runs: each column of a chunk is one stream
   parallel_for(work.size(), threads, [&](size_t i) {
     const Chunk& c = work[i];
     const Eigen::Map<const MatrixXf> a(A.data() + c.block * lo * I, lo, I);
