@@ -30,17 +30,48 @@ double rmse_slice(const model::Tensor& a, const model::Tensor& b, Index light, I
 
 double psnr(double rmse) { return rmse > 0 ? -20 * std::log10(rmse) : INFINITY; }
 
-// The data without one light.
-model::Tensor drop_light(const model::Tensor& D, Index light) {
-  model::Tensor out({D.dim(0), D.dim(1) - 1, D.dim(2)});
+// The data without one slice of mode 1 (a light) or 2 (a view).
+model::Tensor drop_slice(const model::Tensor& D, size_t mode, Index which) {
+  std::vector<Index> shape = D.shape();
+  --shape[mode];
+  model::Tensor out(shape);
   const Index T = D.dim(0);
+  Index k = 0;
   for (Index v = 0; v < D.dim(2); ++v)
-    for (Index l = 0, k = 0; l < D.dim(1); ++l) {
-      if (l == light) continue;
-      std::copy(D.data() + (l + D.dim(1) * v) * T, D.data() + (l + D.dim(1) * v + 1) * T, out.data() + (k + out.dim(1) * v) * T);
+    for (Index l = 0; l < D.dim(1); ++l) {
+      if ((mode == 1 && l == which) || (mode == 2 && v == which)) continue;
+      std::copy(D.data() + (l + D.dim(1) * v) * T, D.data() + (l + D.dim(1) * v + 1) * T, out.data() + k * T);
       ++k;
     }
   return out;
+}
+
+// Leave one light (mode 1) or view (mode 2) out, rebuild at the same ranks, predict it for every
+// image of the other mode by interpolation. Returns the RMSE and whether any direction clamped.
+std::pair<double, bool> held_out_error(const model::Model& m, const model::Tensor& D, size_t mode, Index which) {
+  model::DecompositionOptions d;
+  d.illum_rank = std::min<Index>(m.tt.U_illum.cols(), D.dim(1) - (mode == 1));
+  d.view_rank = std::min<Index>(m.tt.U_view.cols(), D.dim(2) - (mode == 2));
+  model::Model part;
+  part.tt = model::decompose(drop_slice(D, mode, which), d);
+  part.width = m.width, part.height = m.height, part.channels = m.channels;
+  for (Index l = 0; l < D.dim(1); ++l)
+    if (mode != 1 || l != which) part.light_dirs.push_back(m.light_dirs[size_t(l)]);
+  for (Index v = 0; v < D.dim(2); ++v)
+    if (mode != 2 || v != which) part.view_dirs.push_back(m.view_dirs[size_t(v)]);
+  const model::Synthesizer s(part);
+  double sq = 0;
+  bool clamped = false;
+  const Index others = mode == 1 ? D.dim(2) : D.dim(1);
+  for (Index o = 0; o < others; ++o) {
+    const Index l = mode == 1 ? which : o, v = mode == 1 ? o : which;
+    bool c = false;
+    const Image img = s.render(m.view_dirs[size_t(v)], m.light_dirs[size_t(l)], &c);
+    clamped |= c;
+    const float* truth = D.data() + (l + D.dim(1) * v) * D.dim(0);
+    for (Index t = 0; t < D.dim(0); ++t) sq += double(img.pixels[size_t(t)] - truth[t]) * (img.pixels[size_t(t)] - truth[t]);
+  }
+  return {std::sqrt(sq / double(D.dim(0) * others)), clamped};
 }
 
 }  // namespace
@@ -55,7 +86,7 @@ Command add_eval_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("eval", "Evaluate a model: error per image, PCA at matched storage, held-out directions");
   sub->add_option("MODEL", o->model, "Model file (.btfm)")->required()->check(CLI::ExistingFile);
   sub->add_option("INPUT", o->input, "The rectified set or Bonn folder it was built from")->required();
-  sub->add_option("--holdout", o->holdout, "Lights to leave out, one at a time, for the interpolation test (default 4)")
+  sub->add_option("--holdout", o->holdout, "Lights and views to leave out, one at a time, for the interpolation test (default 4 each)")
       ->check(CLI::NonNegativeNumber);
   sub->add_flag("--per-image", o->per_image, "Print every image's row, not only the summary");
   sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
@@ -84,42 +115,28 @@ Command add_eval_command(CLI::App& app) {
                 rows.push_back({{"light", l}, {"view", v}, {"tensortextures_rmse", a}, {"pca_rmse", b}});
               }
             const double rmse_tt = std::sqrt(sq_tt / double(images)), rmse_pca = std::sqrt(sq_pca / double(images));
-            // Leave-one-light-out: rebuild at the same ranks without it, predict it by interpolation.
-            nlohmann::json held = nlohmann::json::array();
-            double sq_held = 0;
-            const int n_held = std::min<int>(o->holdout, int(D.dim(1)) - 3);
-            for (int h = 0; h < n_held; ++h) {
-              const Index light = (h * D.dim(1)) / std::max(1, n_held) + D.dim(1) / (2 * std::max(1, n_held));
-              model::DecompositionOptions d;
-              d.illum_rank = std::min<Index>(m.tt.U_illum.cols(), D.dim(1) - 1);
-              d.view_rank = m.tt.U_view.cols();
-              model::Model part;
-              part.tt = model::decompose(drop_light(D, light), d);
-              part.width = m.width, part.height = m.height, part.channels = m.channels;
-              part.view_dirs = m.view_dirs;
-              for (Index l = 0; l < D.dim(1); ++l)
-                if (l != light) part.light_dirs.push_back(m.light_dirs[size_t(l)]);
-              const model::Synthesizer s(part);
+            // Leave one out: lights, then views, spread over the dome; rebuilt at the same ranks.
+            auto held_out = [&](size_t mode, nlohmann::json& list) {
+              const Index n = D.dim(mode);
+              const int count = std::min<int>(o->holdout, int(n) - 3);
               double sq = 0;
-              bool clamped = false;
-              for (Index v = 0; v < D.dim(2); ++v) {
-                bool c = false;
-                const Image img = s.render(m.view_dirs[size_t(v)], m.light_dirs[size_t(light)], &c);
-                clamped |= c;
-                const float* truth = D.data() + (light + D.dim(1) * v) * D.dim(0);
-                for (Index t = 0; t < D.dim(0); ++t) sq += double(img.pixels[size_t(t)] - truth[t]) * (img.pixels[size_t(t)] - truth[t]);
+              for (int h = 0; h < count; ++h) {
+                const Index which = (h * n) / count + n / (2 * count);
+                const auto [r, clamped] = held_out_error(m, D, mode, which);
+                sq += r * r;
+                list.push_back({{mode == 1 ? "light" : "view", which}, {"rmse", r}, {"clamped", clamped}});
               }
-              const double r = std::sqrt(sq / double(D.dim(0) * D.dim(2)));
-              sq_held += r * r;
-              held.push_back({{"light", light}, {"rmse", r}, {"clamped", clamped}});
-            }
-            const double rmse_held = n_held > 0 ? std::sqrt(sq_held / n_held) : NAN;
+              return count > 0 ? std::sqrt(sq / count) : NAN;
+            };
+            nlohmann::json held_lights = nlohmann::json::array(), held_views = nlohmann::json::array();
+            const double rmse_held = held_out(1, held_lights), rmse_held_views = held_out(2, held_views);
             if (o->json) {
               nlohmann::json j = {{"model", o->model}, {"input", o->input}, {"images", images},
                                   {"tensortextures", {{"rmse", rmse_tt}, {"psnr_db", psnr(rmse_tt)}, {"storage_floats", storage}}},
                                   {"pca", {{"rmse", rmse_pca}, {"psnr_db", psnr(rmse_pca)}, {"components", k},
                                            {"storage_floats", k * (D.dim(0) + images)}}},
-                                  {"held_out_lights", {{"rmse", rmse_held}, {"psnr_db", psnr(rmse_held)}, {"lights", held}}},
+                                  {"held_out_lights", {{"rmse", rmse_held}, {"psnr_db", psnr(rmse_held)}, {"lights", held_lights}}},
+                                  {"held_out_views", {{"rmse", rmse_held_views}, {"psnr_db", psnr(rmse_held_views)}, {"views", held_views}}},
                                   {"per_image", rows}};
               std::printf("%s\n", j.dump(2).c_str());
               return 0;
@@ -136,9 +153,12 @@ Command add_eval_command(CLI::App& app) {
             std::printf("  %-34s %-12.6f %-10.2f %ld\n", "TensorTextures, sampled images", rmse_tt, psnr(rmse_tt), long(storage));
             std::printf("  %-34s %-12.6f %-10.2f %ld (%ld components)\n", "PCA at matched storage", rmse_pca, psnr(rmse_pca),
                         long(k * (D.dim(0) + images)), long(k));
-            if (n_held > 0)
-              std::printf("  %-34s %-12.6f %-10.2f (%d lights left out, one at a time)\n", "TensorTextures, held-out lights",
-                          rmse_held, psnr(rmse_held), n_held);
+            if (!held_lights.empty())
+              std::printf("  %-34s %-12.6f %-10.2f (%zu lights left out, one at a time)\n", "TensorTextures, held-out lights",
+                          rmse_held, psnr(rmse_held), held_lights.size());
+            if (!held_views.empty())
+              std::printf("  %-34s %-12.6f %-10.2f (%zu views left out, one at a time)\n", "TensorTextures, held-out views",
+                          rmse_held_views, psnr(rmse_held_views), held_views.size());
             return 0;
           }};
 }

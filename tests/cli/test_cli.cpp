@@ -176,6 +176,8 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
   CHECK(ev["images"] == 40);
   CHECK(ev["tensortextures"]["rmse"].get<double>() > 0);
   CHECK(ev["held_out_lights"]["lights"].size() == 2);
+  CHECK(ev["held_out_views"]["views"].size() == 2);
+  CHECK(ev["held_out_views"]["rmse"].get<double>() > 0);
   const Result y = run("synth " + m + " --view 30,45 --light 20,100 --out " + (dir.path / "t.exr").string(), dir.path);
   CHECK(y.code == 0);
   CHECK(fs::exists(dir.path / "t.exr"));
