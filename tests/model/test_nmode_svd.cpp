@@ -2,18 +2,12 @@
 #include <catch2/catch.hpp>
 
 #include "model/nmode_svd.hpp"
-#include "sim/random.hpp"
+#include "support/random_tensor.hpp"
 
 using namespace btfkit;
 using namespace btfkit::model;
-
-namespace {
-Tensor random_tensor(std::vector<Index> shape, std::uint64_t seed) {
-  Tensor t(std::move(shape));
-  for (Index k = 0; k < t.size(); ++k) t.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
-  return t;
-}
-}  // namespace
+using test::random_matrix;
+using test::random_tensor;
 
 TEST_CASE("N-mode SVD reconstructs exactly at full rank", "[model][svd]") {
   const Tensor D = random_tensor({6, 5, 4}, 7);

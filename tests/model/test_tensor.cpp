@@ -3,24 +3,14 @@
 
 #include "core/error.hpp"
 #include "model/tensor.hpp"
-#include "sim/random.hpp"
+#include "support/random_tensor.hpp"
 
 using namespace btfkit;
 using namespace btfkit::model;
+using test::random_matrix;
+using test::random_tensor;
 
 namespace {
-
-Tensor random_tensor(std::vector<Index> shape, std::uint64_t seed) {
-  Tensor t(std::move(shape));
-  for (Index k = 0; k < t.size(); ++k) t.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
-  return t;
-}
-
-MatrixXf random_matrix(Index r, Index c, std::uint64_t seed) {
-  MatrixXf m(r, c);
-  for (Index k = 0; k < m.size(); ++k) m.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
-  return m;
-}
 
 // Every multi-index of a shape, first index fastest.
 std::vector<std::vector<Index>> all_indices(const std::vector<Index>& shape) {

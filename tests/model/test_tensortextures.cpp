@@ -5,24 +5,14 @@
 #include <catch2/catch.hpp>
 
 #include "model/tensortextures.hpp"
-#include "sim/random.hpp"
+#include "support/random_tensor.hpp"
 
 using namespace btfkit;
 using namespace btfkit::model;
+using test::random_matrix;
+using test::random_tensor;
 
 namespace {
-
-MatrixXf random_matrix(Index r, Index c, std::uint64_t seed) {
-  MatrixXf m(r, c);
-  for (Index k = 0; k < m.size(); ++k) m.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
-  return m;
-}
-
-Tensor random_tensor(std::vector<Index> shape, std::uint64_t seed) {
-  Tensor t(std::move(shape));
-  for (Index k = 0; k < t.size(); ++k) t.data()[k] = float(sim::standard_normal(sim::hash_combine(seed, std::uint64_t(k))));
-  return t;
-}
 
 // Multilinear rank (., 2, 3) plus optional noise.
 Tensor low_rank(double noise) {
