@@ -160,13 +160,7 @@ Command add_rectify_command(CLI::App& app) {
               inputs = rectify::inputs_from_images(o->images);
             }
             if (!o->camera.empty()) {
-              try {
-                header.camera = read_json_file(o->camera).get<CameraModel>();
-              } catch (const FileError&) {
-                throw;
-              } catch (const std::exception& e) {
-                throw FileError(o->camera, e.what());
-              }
+              header.camera = read_json_file_as<CameraModel>(o->camera);
             }
             const RectMm& sample = header.board.sample;
             const double tpm = o->size > 0 ? o->size / sample.width() : (o->texels_per_mm > 0 ? o->texels_per_mm : 4.0);

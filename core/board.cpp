@@ -121,14 +121,7 @@ void from_json(const nlohmann::json& j, Board& b) {
   b.validate();
 }
 
-Board load_board(const std::filesystem::path& path) {
-  nlohmann::json j = read_json_file(path);
-  try {
-    return j.get<Board>();
-  } catch (const std::exception& e) {
-    throw FileError(path, e.what());
-  }
-}
+Board load_board(const std::filesystem::path& path) { return read_json_file_as<Board>(path); }
 
 void save_board(const Board& board, const std::filesystem::path& path) {
   board.validate();

@@ -84,13 +84,7 @@ GroundTruth read_ground_truth(const fs::path& session_dir) {
   GroundTruth g;
   g.dir = session_dir / "truth";
   const fs::path header = g.dir / "truth.json";
-  try {
-    g.header = read_json_file(header).get<TruthHeader>();
-  } catch (const FileError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw FileError(header, e.what());
-  }
+  g.header = read_json_file_as<TruthHeader>(header);
   for_each_jsonl_record(g.dir / "frames.jsonl", [&](long, const nlohmann::json& j) {
     FrameTruth t = j.get<FrameTruth>();
     if (!g.frames.emplace(t.frame, t).second)

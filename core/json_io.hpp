@@ -15,6 +15,18 @@ namespace btfkit {
 
 // Parses a whole file; a syntax error becomes FileError "path:line: invalid JSON: ...".
 nlohmann::json read_json_file(const std::filesystem::path& path);
+// Reads a whole file and converts it to T (via its from_json); any error, syntax or content,
+// becomes a FileError naming the file.
+template <typename T>
+T read_json_file_as(const std::filesystem::path& path) {
+  const nlohmann::json j = read_json_file(path);
+  try {
+    return j.get<T>();
+  } catch (const std::exception& e) {
+    throw FileError(path, e.what());
+  }
+}
+
 // Parses one line of text (a journal record); throws Error with the parser's message.
 nlohmann::json parse_json_text(const std::string& text);
 // Pretty-printed, written atomically (core/atomic_file.hpp).

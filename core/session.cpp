@@ -192,13 +192,7 @@ Session read_session(const fs::path& dir, const SessionReadOptions& options) {
   if (!fs::is_directory(dir)) throw FileError(dir, "not a directory");
   const fs::path header_path = dir / kSessionFile;
   if (!fs::exists(header_path)) throw FileError(header_path, "missing: not a capture session");
-  try {
-    s.header = read_json_file(header_path).get<SessionHeader>();
-  } catch (const FileError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw FileError(header_path, e.what());
-  }
+  s.header = read_json_file_as<SessionHeader>(header_path);
   s.board = load_board(dir / kBoardFile);
   s.has_ground_truth = fs::exists(dir / "truth" / "truth.json");
 

@@ -47,8 +47,6 @@ BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views,
     std::lock_guard lock(mutex);
     if (present[cell]) throw FileError(im.texture, "a second image for the same light and view");
     present[cell] = 1;
-    b.light_dirs[size_t(im.light)] = im.light_dir;
-    b.view_dirs[size_t(im.view)] = im.view_dir;
     for (Index t = 0; t < T; ++t) {
       if (!mask.empty() && mask.pixels[size_t(t / b.channels)] < 0.5f) {
         holes.push_back({cell, t});
@@ -58,6 +56,12 @@ BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views,
       ++count[size_t(t)];
     }
   });
+  // Directions in image order, not thread order: for a turntable session an LED's direction
+  // differs per view, and the first image listed decides.
+  for (auto it = images.rbegin(); it != images.rend(); ++it) {
+    b.light_dirs[size_t(it->light)] = it->light_dir;
+    b.view_dirs[size_t(it->view)] = it->view_dir;
+  }
   auto mean = [&](Index t) { return count[size_t(t)] ? float(sum[size_t(t)] / count[size_t(t)]) : 0.0f; };
   for (const auto& [cell, t] : holes) b.D.data()[Index(cell) * T + t] = mean(t);
   b.filled_values = long(holes.size());

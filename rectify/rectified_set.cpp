@@ -179,13 +179,7 @@ RectifiedSet read_rectified_set(const fs::path& dir, bool check_files) {
   s.dir = dir;
   const fs::path manifest = dir / kManifest;
   if (!fs::exists(manifest)) throw FileError(dir, "not a rectified set (no manifest.json)");
-  try {
-    s.header = read_json_file(manifest).get<RectifiedSetHeader>();
-  } catch (const FileError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw FileError(manifest, e.what());
-  }
+  s.header = read_json_file_as<RectifiedSetHeader>(manifest);
   const fs::path records = dir / kRecords;
   if (!fs::exists(records)) return s;
   std::set<long> seen;
