@@ -28,6 +28,8 @@ find_package(OpenSSL REQUIRED)
 find_package(apriltag REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 
 # One static library per module; the include root is the repository root, so
 # code says #include "core/direction.hpp".
@@ -40,7 +42,7 @@ function(btfkit_module name)
 endfunction()
 
 btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
-                        OpenSSL::Crypto Threads::Threads)
+                        OpenSSL::Crypto PkgConfig::LIBZIP Threads::Threads)
 btfkit_module(model DEPS btfkit_core Eigen3::Eigen)
 btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres)
 btfkit_module(sim DEPS btfkit_core apriltag::apriltag apriltag::apriltag-utils)

@@ -1,13 +1,22 @@
 #include "cli/btf_input.hpp"
 
 #include <algorithm>
+#include <memory>
 
 #include "core/bonn_btf.hpp"
 #include "core/error.hpp"
+#include "core/zip_archive.hpp"
 #include "rectify/rectified_set.hpp"
 
 namespace btfkit::cli {
 namespace fs = std::filesystem;
+
+Transfer parse_transfer(const std::string& name) {
+  if (name == "auto") return Transfer::Auto;
+  if (name == "srgb") return Transfer::SRGB;
+  if (name == "linear") return Transfer::Linear;
+  throw Error("unknown transfer curve '" + name + "' (auto, srgb or linear)");
+}
 
 model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, std::string& kind) {
   std::vector<model::BtfImage> images;
@@ -22,7 +31,7 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
         throw FileError(input, "image " + r.source + " has no view and light directions (a set of plain photos "
                                 "cannot be modelled; rectify a capture session)");
       if (*c.light < 0) continue;  // dark frames
-      images.push_back({*c.light, *c.view, *c.light_dir, *c.view_dir, input / r.texture, input / r.mask, Transfer::Linear});
+      images.push_back({*c.light, *c.view, *c.light_dir, *c.view_dir, input / r.texture, input / r.mask, Transfer::Linear, {}});
       lights = std::max(lights, *c.light + 1);
       views = std::max(views, *c.view + 1);
     }
@@ -30,11 +39,24 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
   } else if (fs::is_directory(input)) {
     kind = "Bonn folder";
     const BonnSet set = read_bonn_folder(input);
-    for (const auto& e : set.entries) images.push_back({e.light, e.view, e.light_dir, e.view_dir, e.file, {}, o.transfer});
+    for (const auto& e : set.entries) images.push_back({e.light, e.view, e.light_dir, e.view_dir, e.file, {}, o.transfer, {}});
+    lights = int(set.light_dirs.size());
+    views = int(set.view_dirs.size());
+  } else if (fs::is_regular_file(input) && input.extension() == ".zip") {
+    kind = "Bonn zip";
+    const auto archive = std::make_shared<ZipArchive>(input);
+    const BonnSet set = read_bonn_zip(input, archive->names());
+    for (const auto& e : set.entries) {
+      model::BtfImage im{e.light, e.view, e.light_dir, e.view_dir, input / e.file, {}, o.transfer, {}};
+      im.decode = [archive, entry = e.file, transfer = o.transfer] {
+        return decode_image(archive->read(entry.string()), archive->path() / entry, {transfer});
+      };
+      images.push_back(std::move(im));
+    }
     lights = int(set.light_dirs.size());
     views = int(set.view_dirs.size());
   } else {
-    throw FileError(input, "neither a rectified set (manifest.json) nor a folder of Bonn BTF images");
+    throw FileError(input, "neither a rectified set (manifest.json), a folder of Bonn BTF images nor a Bonn .zip");
   }
   return model::assemble_btf(images, lights, views, o.threads);
 }

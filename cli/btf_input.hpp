@@ -1,6 +1,6 @@
 #pragma once
 // What `btfkit build` and `btfkit eval` read: a rectified set (btfkit rectify's output) or a
-// folder in the Bonn BTF layout, as a data tensor.
+// folder in the Bonn BTF layout or a downloaded Bonn .zip (read in place), as a data tensor.
 #include <filesystem>
 #include <string>
 
@@ -13,7 +13,10 @@ struct BtfInputOptions {
   int threads = 0;
 };
 
-// `kind` receives "rectified set" or "Bonn folder". Throws with a clear message otherwise.
+// "auto", "srgb" or "linear" (the --transfer option); throws Error otherwise.
+Transfer parse_transfer(const std::string& name);
+
+// `kind` receives "rectified set", "Bonn folder" or "Bonn zip". Throws with a clear message otherwise.
 model::BtfData load_btf_input(const std::filesystem::path& input, const BtfInputOptions& o, std::string& kind);
 
 }  // namespace btfkit::cli

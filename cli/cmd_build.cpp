@@ -23,7 +23,7 @@ Command add_build_command(CLI::App& app) {
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("build", "Build a TensorTextures model (N-mode SVD) from a rectified set or a Bonn folder");
-  sub->add_option("INPUT", o->input, "Rectified set directory, or a folder of Bonn BTF images")->required();
+  sub->add_option("INPUT", o->input, "Rectified set directory, a folder of Bonn BTF images, or a Bonn .zip")->required();
   sub->add_option("--out", o->out, "Model file to write (.btfm)")->required();
   sub->add_option("--ranks", o->ranks, "Ranks kept: texel,illum,view (0 = all; texel must be 0 for now)");
   sub->add_option("--target-error", o->target_error, "Instead of ranks: the largest relative error allowed")
@@ -58,7 +58,7 @@ Command add_build_command(CLI::App& app) {
             }
             BtfInputOptions in;
             in.threads = o->threads;
-            in.transfer = o->transfer == "srgb" ? Transfer::SRGB : o->transfer == "linear" ? Transfer::Linear : Transfer::Auto;
+            in.transfer = parse_transfer(o->transfer);
             std::string kind;
             const model::BtfData data = load_btf_input(o->input, in, kind);
             const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -71,7 +71,7 @@ Command add_build_command(CLI::App& app) {
             m.view_dirs = data.view_dirs;
             const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             m.metadata = {{"source", o->input}, {"source_kind", kind}, {"method", o->method},
-                          {"filled_values", data.filled_values}, {"missing_images", data.missing_images}};
+                          {"transfer", o->transfer}, {"filled_values", data.filled_values}, {"missing_images", data.missing_images}};
             model::save_model(o->out, m);
             const auto& t = m.tt;
             const std::uint64_t storage = std::uint64_t(t.basis.size() + t.U_illum.size() + t.U_view.size()) * 4;

@@ -85,7 +85,7 @@ Command add_eval_command(CLI::App& app) {
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("eval", "Evaluate a model: error per image, PCA at matched storage, held-out directions");
   sub->add_option("MODEL", o->model, "Model file (.btfm)")->required()->check(CLI::ExistingFile);
-  sub->add_option("INPUT", o->input, "The rectified set or Bonn folder it was built from")->required();
+  sub->add_option("INPUT", o->input, "The rectified set, Bonn folder or Bonn .zip it was built from")->required();
   sub->add_option("--holdout", o->holdout, "Lights and views to leave out, one at a time, for the interpolation test (default 4 each)")
       ->check(CLI::NonNegativeNumber);
   sub->add_flag("--per-image", o->per_image, "Print every image's row, not only the summary");
@@ -96,6 +96,8 @@ Command add_eval_command(CLI::App& app) {
             std::string kind;
             BtfInputOptions in;
             in.threads = o->threads;
+            // Bonn images are decoded as the model was built from them.
+            in.transfer = parse_transfer(m.metadata.value("transfer", "auto"));
             const model::BtfData data = load_btf_input(o->input, in, kind);
             const model::Tensor& D = data.D;
             if (D.dim(0) != m.tt.basis.dim(0) || D.dim(1) != m.tt.U_illum.rows() || D.dim(2) != m.tt.U_view.rows())

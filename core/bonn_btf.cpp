@@ -26,13 +26,11 @@ std::optional<BonnName> parse_bonn_name(const std::string& name) {
   return b;
 }
 
-BonnSet read_bonn_folder(const std::filesystem::path& dir) {
-  if (!std::filesystem::is_directory(dir)) throw FileError(dir, "not a directory");
-  std::vector<std::pair<std::filesystem::path, BonnName>> found;
-  for (const auto& e : std::filesystem::directory_iterator(dir))
-    if (e.is_regular_file())
-      if (auto b = parse_bonn_name(e.path().filename().string())) found.push_back({e.path(), *b});
-  if (found.empty()) throw FileError(dir, "no Bonn BTF images (named like 'tl015 pl000 tv030 pv060.jpg')");
+namespace {
+
+// Numbers the distinct light and view directions (sorted by angle) and lists the entries in name
+// order.
+BonnSet make_set(std::vector<std::pair<std::filesystem::path, BonnName>> found) {
   std::map<std::pair<int, int>, int> lights, views;
   for (const auto& [_, b] : found) {
     lights.emplace(std::pair{b.theta_light, b.phi_light}, 0);
@@ -58,6 +56,34 @@ BonnSet read_bonn_folder(const std::filesystem::path& dir) {
     e.view_dir = set.view_dirs[size_t(e.view)];
     set.entries.push_back(e);
   }
+  return set;
+}
+
+const char* kNoImages = "no Bonn BTF images (named like 'tl015 pl000 tv030 pv060.jpg')";
+
+}  // namespace
+
+BonnSet read_bonn_folder(const std::filesystem::path& dir) {
+  if (!std::filesystem::is_directory(dir)) throw FileError(dir, "not a directory");
+  std::vector<std::pair<std::filesystem::path, BonnName>> found;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.is_regular_file())
+      if (auto b = parse_bonn_name(e.path().filename().string())) found.push_back({e.path(), *b});
+  if (found.empty()) throw FileError(dir, kNoImages);
+  return make_set(std::move(found));
+}
+
+BonnSet read_bonn_zip(const std::filesystem::path& zip_file, const std::vector<std::string>& entry_names) {
+  std::vector<std::pair<std::filesystem::path, BonnName>> found;
+  for (const auto& name : entry_names) {
+    const std::filesystem::path entry(name);
+    // macOS archivers add "__MACOSX/._name" resource forks with the same names: not images.
+    if (name.starts_with("__MACOSX/")) continue;
+    if (auto b = parse_bonn_name(entry.filename().string())) found.push_back({entry, *b});
+  }
+  if (found.empty()) throw FileError(zip_file, kNoImages);
+  BonnSet set = make_set(std::move(found));
+  set.archive = zip_file;
   return set;
 }
 

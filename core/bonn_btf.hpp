@@ -18,15 +18,19 @@ struct BonnName {
 std::optional<BonnName> parse_bonn_name(const std::string& file_name);
 
 struct BonnEntry {
-  std::filesystem::path file;
+  std::filesystem::path file;        // in the folder, or the entry's name in the archive
   int light = 0, view = 0;           // grid indices, in order of first appearance sorted by angle
   Eigen::Vector3d light_dir, view_dir;
 };
 struct BonnSet {
+  std::filesystem::path archive;     // the .zip the entries are in; empty for a folder
   std::vector<BonnEntry> entries;
   std::vector<Eigen::Vector3d> light_dirs, view_dirs;
 };
 // Every Bonn-named image in a folder. Throws btfkit::Error if there are none.
 BonnSet read_bonn_folder(const std::filesystem::path& dir);
+// The same for a downloaded Bonn .zip, read in place: every Bonn-named entry, in any folder of
+// the archive (the zips hold one material, often inside a folder named for it).
+BonnSet read_bonn_zip(const std::filesystem::path& zip_file, const std::vector<std::string>& entry_names);
 
 }  // namespace btfkit

@@ -1,5 +1,6 @@
 #include "core/image.hpp"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
@@ -206,22 +207,14 @@ float linear_to_srgb(float v) {
 
 // --- load ----------------------------------------------------------------------------------------
 
-Image load_image(const std::filesystem::path& path, const ImageLoadOptions& options) {
-  configure_oiio_once();
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw FileError(path, "no such file");
+namespace {
 
-  // Keep alpha as stored: by default OIIO premultiplies PNG/TIFF colour by alpha on read.
-  OIIO::ImageSpec config;
-  config.attribute("oiio:UnassociatedAlpha", 1);
-  auto in = OIIO::ImageInput::open(path.string(), &config);
-  if (!in) throw FileError(path, one_line(OIIO::geterror(), "cannot open image"));
-  in->threads(1);
-
-  const OIIO::ImageSpec spec = in->spec();
-  if (spec.deep) throw FileError(path, "deep images are not supported");
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
-    throw FileError(path, "image has no pixels");
+// Decodes an opened image into linear float (what load_image and decode_image share).
+Image read_opened(OIIO::ImageInput& in, const std::filesystem::path& name, const ImageLoadOptions& options) {
+  in.threads(1);
+  const OIIO::ImageSpec spec = in.spec();
+  if (spec.deep) throw FileError(name, "deep images are not supported");
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) throw FileError(name, "image has no pixels");
 
   Image image(spec.width, spec.height, spec.nchannels);
   const Transfer transfer = decode_transfer(spec, options.transfer);
@@ -231,27 +224,61 @@ Image load_image(const std::filesystem::path& path, const ImageLoadOptions& opti
   bool ok = false;
   if (basetype == OIIO::TypeDesc::UINT8) {
     std::vector<uint8_t> codes(image.pixels.size());
-    ok = in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, codes.data());
+    ok = in.read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT8, codes.data());
     if (ok) decode_integer(codes, image, transfer, spec.alpha_channel);
   } else if (basetype == OIIO::TypeDesc::UINT16) {
     std::vector<uint16_t> codes(image.pixels.size());
-    ok = in->read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT16, codes.data());
+    ok = in.read_image(0, 0, 0, channels, OIIO::TypeDesc::UINT16, codes.data());
     if (ok) decode_integer(codes, image, transfer, spec.alpha_channel);
   } else {
     // Float data is linear whatever is asked; other integer types come back normalised to [0, 1].
-    ok = in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, image.pixels.data());
+    ok = in.read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, image.pixels.data());
     const bool integer = !spec.format.is_floating_point();
     if (ok && integer && transfer == Transfer::SRGB) {
       for (size_t i = 0; i < image.pixels.size(); ++i)
         if (int(i % size_t(channels)) != spec.alpha_channel) image.pixels[i] = srgb_to_linear(image.pixels[i]);
     }
   }
-  if (!ok) throw FileError(path, one_line(in->geterror(), "cannot read pixels"));
+  if (!ok) throw FileError(name, one_line(in.geterror(), "cannot read pixels"));
 
   image.meta.exposure_s = numeric_attribute(spec, "ExposureTime");
   image.meta.gain = numeric_attribute(spec, "btfkit:gain");
-  in->close();
+  in.close();
   return image;
+}
+
+// Keep alpha as stored: by default OIIO premultiplies PNG/TIFF colour by alpha on read.
+OIIO::ImageSpec read_config() {
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  return config;
+}
+
+}  // namespace
+
+Image load_image(const std::filesystem::path& path, const ImageLoadOptions& options) {
+  configure_oiio_once();
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw FileError(path, "no such file");
+  const OIIO::ImageSpec config = read_config();
+  auto in = OIIO::ImageInput::open(path.string(), &config);
+  if (!in) throw FileError(path, one_line(OIIO::geterror(), "cannot open image"));
+  return read_opened(*in, path, options);
+}
+
+Image decode_image(std::string_view bytes, const std::filesystem::path& name, const ImageLoadOptions& options) {
+  configure_oiio_once();
+  OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
+  const OIIO::ImageSpec config = read_config();
+  // The reader is chosen by the name's extension and reads through the proxy only. (OIIO 2.4's
+  // open(name, config, proxy) still looks for a file of that name; set_ioproxy does not.)
+  const std::string ext = name.extension().string();
+  auto in = OIIO::ImageInput::create(ext.empty() ? ext : ext.substr(1));
+  if (!in) throw FileError(name, one_line(OIIO::geterror(), "no image reader for this extension"));
+  OIIO::ImageSpec spec;
+  if (!in->set_ioproxy(&reader) || !in->open(name.string(), spec, config))
+    throw FileError(name, one_line(in->geterror(), "cannot decode image"));
+  return read_opened(*in, name, options);
 }
 
 // --- save ----------------------------------------------------------------------------------------

@@ -8,12 +8,17 @@
 #include "core/parallel.hpp"
 
 namespace btfkit::model {
+namespace {
+
+Image load_texture(const BtfImage& im) { return im.decode ? im.decode() : load_image(im.texture, {im.transfer}); }
+
+}  // namespace
 
 BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views, int threads) {
   if (images.empty()) throw Error("BTF data: no images");
   if (lights < 1 || views < 1) throw Error("BTF data: the grid needs at least one light and one view");
   // The first image fixes the texture size.
-  const Image first = load_image(images[0].texture, {images[0].transfer});
+  const Image first = load_texture(images[0]);
   BtfData b;
   b.width = first.width;
   b.height = first.height;
@@ -35,7 +40,7 @@ BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views,
     if (im.light < 0 || im.light >= lights || im.view < 0 || im.view >= views)
       throw Error("BTF data: image (light " + std::to_string(im.light) + ", view " + std::to_string(im.view) +
                   ") is outside the " + std::to_string(lights) + " x " + std::to_string(views) + " grid");
-    const Image tex = i == 0 ? first : load_image(im.texture, {im.transfer});
+    const Image tex = i == 0 ? first : load_texture(im);
     if (tex.width != b.width || tex.height != b.height || tex.channels != b.channels)
       throw FileError(im.texture, "is " + std::to_string(tex.width) + "x" + std::to_string(tex.height) +
                                       " but the first texture is " + std::to_string(b.width) + "x" + std::to_string(b.height));

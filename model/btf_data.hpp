@@ -9,6 +9,7 @@
 // over the images where it is valid (0 if it never is). `filled_values` counts them, so a model
 // built from many holes says so.
 #include <filesystem>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -32,6 +33,9 @@ struct BtfImage {
   Eigen::Vector3d light_dir, view_dir;       // unit, sample frame
   std::filesystem::path texture, mask;       // mask may be empty (all valid)
   Transfer transfer = Transfer::Auto;        // how to decode the texture (Bonn's JPEGs are sRGB)
+  // If set, called (from a worker thread) to decode the texture instead of reading `texture` from
+  // disk: an entry of a zip archive, say. `texture` still names the image in errors.
+  std::function<Image()> decode;
 };
 
 // Assembles the tensor from images on a (lights x views) grid. Throws btfkit::Error / FileError

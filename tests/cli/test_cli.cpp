@@ -8,7 +8,9 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "core/image.hpp"
 #include "support/temp_dir.hpp"
+#include "support/zip_writer.hpp"
 
 using Catch::Matchers::Contains;
 using Catch::Matchers::StartsWith;
@@ -189,5 +191,40 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
     CHECK(dir_bad.code == 1);
     CHECK_THAT(dir_bad.err, Contains("theta,phi"));
     CHECK_FALSE(fs::exists(dir.path / "u.exr"));
+  }
+}
+
+TEST_CASE("btfkit build reads a Bonn folder and the same images zipped, to the same model", "[cli][model][bonn]") {
+  btfkit::test::TempDir dir("cli-bonn");
+  fs::create_directories(dir.path / "folder");
+  std::vector<std::pair<std::string, std::string>> entries = {{"__MACOSX/mat/._tl000 pl000 tv000 pv000.png", "fork"}};
+  const int thetas[3] = {0, 30, 60}, views[2] = {0, 45};
+  for (int l = 0; l < 3; ++l)
+    for (int v = 0; v < 2; ++v) {
+      btfkit::Image img(16, 8, 3);
+      for (size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = float((i * (l + 1) + 5 * v) % 200) / 255.0f;
+      char name[64];
+      std::snprintf(name, sizeof name, "tl%03d pl%03d tv%03d pv000.png", thetas[l], 90 * l, views[v]);
+      btfkit::save_image(img, dir.path / "folder" / name, {btfkit::PixelDepth::U8});
+      entries.push_back({std::string("mat/") + name, btfkit::test::slurp(dir.path / "folder" / name)});
+    }
+  btfkit::test::write_zip(dir.path / "mat.zip", entries);
+  const Result a = run("build '" + (dir.path / "folder").string() + "' --out " + (dir.path / "a.btfm").string() + " --json", dir.path);
+  const Result b = run("build " + (dir.path / "mat.zip").string() + " --out " + (dir.path / "b.btfm").string() + " --json", dir.path);
+  REQUIRE(a.code == 0);
+  REQUIRE(b.code == 0);
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  CHECK(jb["input_kind"] == "Bonn zip");
+  CHECK(jb["lights"] == 3);
+  CHECK(jb["views"] == 2);
+  CHECK(jb["singular_values"] == ja["singular_values"]);
+  CHECK(jb["singular_values"]["illum"][0].get<double>() > 0);
+  CHECK(run("eval " + (dir.path / "b.btfm").string() + " " + (dir.path / "mat.zip").string() + " --holdout 0", dir.path).code == 0);
+  SECTION("a damaged zip is a one-line error and writes no model") {
+    std::ofstream(dir.path / "bad.zip") << "PK this is not really a zip archive";
+    const Result r = run("build " + (dir.path / "bad.zip").string() + " --out " + (dir.path / "c.btfm").string(), dir.path);
+    CHECK(r.code == 1);
+    CHECK_THAT(r.err, StartsWith("btfkit: error: ") && Contains("bad.zip: cannot open as a zip archive"));
+    CHECK_FALSE(fs::exists(dir.path / "c.btfm"));
   }
 }

@@ -39,3 +39,16 @@ TEST_CASE("Bonn folder: a light x view grid with directions from the names", "[c
   test::TempDir empty("bonn-empty");
   CHECK_THROWS_WITH(read_bonn_folder(empty.path), Catch::Matchers::Contains("no Bonn BTF images"));
 }
+
+TEST_CASE("Bonn zip: entries in a folder of the archive, resource forks skipped", "[core][bonn][zip]") {
+  const std::vector<std::string> names = {"wool/", "wool/tl000 pl000 tv000 pv000.jpg", "wool/tl030 pl090 tv000 pv000.jpg",
+                                          "__MACOSX/wool/tl030 pl090 tv000 pv000.jpg", "wool/readme.txt"};
+  const BonnSet s = read_bonn_zip("wool.zip", names);
+  CHECK(s.archive == "wool.zip");
+  REQUIRE(s.entries.size() == 2);
+  CHECK(s.entries[1].file == "wool/tl030 pl090 tv000 pv000.jpg");
+  CHECK(s.entries[1].light == 1);
+  CHECK(s.light_dirs.size() == 2);
+  CHECK(s.view_dirs.size() == 1);
+  CHECK_THROWS_WITH(read_bonn_zip("x.zip", {"readme.txt"}), Catch::Matchers::Contains("x.zip: no Bonn BTF images"));
+}

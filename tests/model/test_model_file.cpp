@@ -98,7 +98,7 @@ TEST_CASE("BTF assembly: images on the grid, holes filled with the texel's mean"
       const std::string name = std::to_string(v) + "_" + std::to_string(l);
       save_image(tex, dir / (name + ".exr"), {.depth = PixelDepth::Float});
       save_image(mask, dir / (name + ".png"), {.depth = PixelDepth::U8, .transfer = Transfer::Linear});
-      images.push_back({l, v, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitZ(), dir / (name + ".exr"), dir / (name + ".png")});
+      images.push_back({l, v, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitZ(), dir / (name + ".exr"), dir / (name + ".png"), Transfer::Auto, {}});
     }
   const BtfData b = assemble_btf(images, 3, 2, 2);
   CHECK(b.D.shape() == std::vector<Index>{36, 3, 2});
