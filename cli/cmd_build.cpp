@@ -19,15 +19,16 @@ Command add_build_command(CLI::App& app) {
     std::string input, out, ranks, method = "sthosvd", transfer = "auto";
     double target_error = 0;
     int threads = 0;
-    bool json = false;
+    bool json = false, truncate_texels = false;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("build", "Build a TensorTextures model (N-mode SVD) from a rectified set or a Bonn folder");
   sub->add_option("INPUT", o->input, "Rectified set directory, a folder of Bonn BTF images, or a Bonn .zip")->required();
   sub->add_option("--out", o->out, "Model file to write (.btfm)")->required();
-  sub->add_option("--ranks", o->ranks, "Ranks kept: texel,illum,view (0 = all; texel must be 0 for now)");
+  sub->add_option("--ranks", o->ranks, "Ranks kept: texel,illum,view (0 = all; a texel rank truncates the texel mode too)");
   sub->add_option("--target-error", o->target_error, "Instead of ranks: the largest relative error allowed")
       ->check(CLI::Range(0.0, 1.0));
+  sub->add_flag("--truncate-texels", o->truncate_texels, "With --target-error: truncate the texel mode as well (the error budget shared by three modes)");
   sub->add_option("--method", o->method, "hosvd, sthosvd (default) or hooi")->check(CLI::IsMember({"hosvd", "sthosvd", "hooi"}));
   sub->add_option("--transfer", o->transfer, "Bonn images' transfer curve: auto (sRGB for 8-bit), srgb, linear")
       ->check(CLI::IsMember({"auto", "srgb", "linear"}));
@@ -38,6 +39,9 @@ Command add_build_command(CLI::App& app) {
             model::DecompositionOptions d;
             d.method = model::parse_method(o->method);
             d.target_error = o->target_error;
+            if (o->truncate_texels && !(o->target_error > 0))
+              throw Error("build: --truncate-texels goes with --target-error (with --ranks, give the texel rank)");
+            d.truncate_texels = o->truncate_texels;
             if (!o->ranks.empty()) {
               if (o->target_error > 0) throw Error("build: give --ranks or --target-error, not both");
               std::stringstream ss(o->ranks);
@@ -52,7 +56,7 @@ Command add_build_command(CLI::App& app) {
               }
               if (r.size() != 3 || r[0] < 0 || r[1] < 0 || r[2] < 0)
                 throw Error("build: --ranks must be three non-negative numbers texel,illum,view");
-              if (r[0] != 0) throw Error("build: truncating the texel mode is not implemented yet; use 0 for it");
+              d.texel_rank = r[0];
               d.illum_rank = r[1];
               d.view_rank = r[2];
             }
@@ -74,13 +78,16 @@ Command add_build_command(CLI::App& app) {
                           {"transfer", o->transfer}, {"filled_values", data.filled_values}, {"missing_images", data.missing_images}};
             model::save_model(o->out, m);
             const auto& t = m.tt;
-            const std::uint64_t storage = std::uint64_t(t.basis.size() + t.U_illum.size() + t.U_view.size()) * 4;
+            const std::uint64_t storage = std::uint64_t(t.storage_floats()) * 4;
             const std::uint64_t data_bytes = std::uint64_t(data.D.size()) * 4;
+            nlohmann::json svs = {{"illum", t.illum_singular_values}, {"view", t.view_singular_values}};
+            if (t.texels_truncated()) svs["texel"] = t.texel_singular_values;  // of T's texel unfolding
             if (o->json) {
               nlohmann::json j = {{"out", o->out}, {"input", o->input}, {"input_kind", kind}, {"method", o->method},
                                   {"texels", data.D.dim(0)}, {"lights", data.D.dim(1)}, {"views", data.D.dim(2)},
-                                  {"ranks", {{"texel", data.D.dim(0)}, {"illum", t.U_illum.cols()}, {"view", t.U_view.cols()}}},
-                                  {"singular_values", {{"illum", t.illum_singular_values}, {"view", t.view_singular_values}}},
+                                  {"ranks", {{"texel", t.texels_truncated() ? t.U_texel.cols() : data.D.dim(0)},
+                                             {"illum", t.U_illum.cols()}, {"view", t.U_view.cols()}}},
+                                  {"singular_values", svs},
                                   {"storage_bytes", storage}, {"data_bytes", data_bytes},
                                   {"relative_error", t.relative_error}, {"hooi_errors", t.hooi_errors},
                                   {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
@@ -92,8 +99,12 @@ Command add_build_command(CLI::App& app) {
             std::printf("  data       %ld texels (%dx%dx%d) x %ld lights x %ld views, %s", long(data.D.dim(0)), data.width,
                         data.height, data.channels, long(data.D.dim(1)), long(data.D.dim(2)), format_bytes(data_bytes).c_str());
             if (data.filled_values) std::printf(", %ld values filled (masked or missing)", data.filled_values);
-            std::printf("\n  ranks      illum %ld of %ld, view %ld of %ld (texel mode kept whole)\n", long(t.U_illum.cols()),
-                        long(data.D.dim(1)), long(t.U_view.cols()), long(data.D.dim(2)));
+            std::printf("\n  ranks      illum %ld of %ld, view %ld of %ld, ", long(t.U_illum.cols()), long(data.D.dim(1)),
+                        long(t.U_view.cols()), long(data.D.dim(2)));
+            if (t.texels_truncated())
+              std::printf("texel %ld of %ld\n", long(t.U_texel.cols()), long(t.texel_singular_values.size()));
+            else
+              std::printf("texel mode kept whole\n");
             auto print_sv = [](const char* name, const std::vector<double>& sv) {
               std::printf("  sv %-7s", name);
               for (size_t k = 0; k < sv.size(); ++k) std::printf("%s%.4g", k ? " " : " ", sv[k]);
@@ -101,6 +112,7 @@ Command add_build_command(CLI::App& app) {
             };
             print_sv("illum", t.illum_singular_values);
             print_sv("view", t.view_singular_values);
+            if (t.texels_truncated()) print_sv("texel", t.texel_singular_values);
             std::printf("  storage    %s (%.1f%% of the data)\n", format_bytes(storage).c_str(), 100.0 * double(storage) / double(data_bytes));
             std::printf("  error      %.5f relative (RMS over the input)\n", t.relative_error);
             std::printf("  time       %s (load %s)\n", format_duration(total_s).c_str(), format_duration(load_s).c_str());

@@ -52,6 +52,7 @@ std::pair<double, bool> held_out_error(const model::Model& m, const model::Tenso
   model::DecompositionOptions d;
   d.illum_rank = std::min<Index>(m.tt.U_illum.cols(), D.dim(1) - (mode == 1));
   d.view_rank = std::min<Index>(m.tt.U_view.cols(), D.dim(2) - (mode == 2));
+  d.texel_rank = m.tt.texels_truncated() ? m.tt.U_texel.cols() : 0;
   model::Model part;
   part.tt = model::decompose(drop_slice(D, mode, which), d);
   part.width = m.width, part.height = m.height, part.channels = m.channels;
@@ -100,10 +101,10 @@ Command add_eval_command(CLI::App& app) {
             in.transfer = parse_transfer(m.metadata.value("transfer", "auto"));
             const model::BtfData data = load_btf_input(o->input, in, kind);
             const model::Tensor& D = data.D;
-            if (D.dim(0) != m.tt.basis.dim(0) || D.dim(1) != m.tt.U_illum.rows() || D.dim(2) != m.tt.U_view.rows())
+            if (D.dim(0) != m.tt.texels() || D.dim(1) != m.tt.U_illum.rows() || D.dim(2) != m.tt.U_view.rows())
               throw Error("eval: the model's shape does not match " + o->input + " (was it built from it?)");
             const model::Tensor tt = model::reconstruct(m.tt);
-            const Index storage = m.tt.basis.size() + m.tt.U_illum.size() + m.tt.U_view.size();
+            const Index storage = m.tt.storage_floats();
             const Index images = D.dim(1) * D.dim(2);
             const Index k = model::pca_components_for_storage(D.dim(0), images, storage);
             const model::PcaModel pca = model::fit_pca(D, k);

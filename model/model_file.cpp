@@ -36,27 +36,39 @@ nlohmann::json dirs_json(const std::vector<Eigen::Vector3d>& d) {
 
 void save_model(const std::filesystem::path& path, const Model& m) {
   const TensorTextures& t = m.tt;
-  const Index T = t.basis.dim(0), Rl = t.basis.dim(1), Rv = t.basis.dim(2);
-  if (T != Index(m.width) * m.height * m.channels) throw Error("model: basis texels do not match the texture size");
+  const Index Rb = t.basis.dim(0), Rl = t.basis.dim(1), Rv = t.basis.dim(2);
+  if (t.texels() != Index(m.width) * m.height * m.channels) throw Error("model: basis texels do not match the texture size");
   struct Blob {
     std::string name;
     std::vector<Index> shape;
     const float* data;
     size_t count;
   };
-  const std::vector<float> ul = c_order(t.U_illum), uv = c_order(t.U_view);
-  // The basis buffer is texel-fastest: in C order that is [R_view, R_illum, height, width, channels].
-  const std::vector<Blob> blobs = {
-      {"basis", {Rv, Rl, m.height, m.width, m.channels}, t.basis.data(), size_t(t.basis.size())},
-      {"U_illum", {t.U_illum.rows(), t.U_illum.cols()}, ul.data(), ul.size()},
-      {"U_view", {t.U_view.rows(), t.U_view.cols()}, uv.data(), uv.size()}};
+  const std::vector<float> ul = c_order(t.U_illum), uv = c_order(t.U_view), ut = c_order(t.U_texel);
+  // The basis buffer is first-index-fastest: in C order T is [R_view, R_illum, height, width,
+  // channels] and the core Z [R_view, R_illum, R_texel].
+  std::vector<Blob> blobs;
+  if (t.texels_truncated()) {
+    blobs.push_back({"core", {Rv, Rl, Rb}, t.basis.data(), size_t(t.basis.size())});
+    blobs.push_back({"U_texel", {m.height, m.width, m.channels, Rb}, ut.data(), ut.size()});
+  } else {
+    blobs.push_back({"basis", {Rv, Rl, m.height, m.width, m.channels}, t.basis.data(), size_t(t.basis.size())});
+  }
+  blobs.push_back({"U_illum", {t.U_illum.rows(), t.U_illum.cols()}, ul.data(), ul.size()});
+  blobs.push_back({"U_view", {t.U_view.rows(), t.U_view.cols()}, uv.data(), uv.size()});
+  nlohmann::json ranks = {{"illum", Rl}, {"view", Rv}};
+  nlohmann::json svs = {{"illum", t.illum_singular_values}, {"view", t.view_singular_values}};
+  if (t.texels_truncated()) {
+    ranks["texel"] = Rb;
+    svs["texel"] = t.texel_singular_values;
+  }
   nlohmann::json header = {{"format", "btfkit-model"},
-                           {"version", 1},
+                           {"version", t.texels_truncated() ? 2 : 1},  // 2: texel mode truncated
                            {"kind", "tensortextures"},
                            {"texture", {{"width", m.width}, {"height", m.height}, {"channels", m.channels}}},
-                           {"ranks", {{"illum", Rl}, {"view", Rv}}},
+                           {"ranks", ranks},
                            {"relative_error", t.relative_error},
-                           {"singular_values", {{"illum", t.illum_singular_values}, {"view", t.view_singular_values}}},
+                           {"singular_values", svs},
                            {"light_dirs", dirs_json(m.light_dirs)},
                            {"view_dirs", dirs_json(m.view_dirs)},
                            {"metadata", m.metadata}};
@@ -104,7 +116,8 @@ Model load_model(const std::filesystem::path& path) {
   }
   try {
     if (h.value("format", "") != "btfkit-model") throw Error("not a btfkit model");
-    if (h.value("version", 0) != 1) throw Error("unsupported model version " + h.value("version", nlohmann::json(0)).dump());
+    const int version = h.value("version", 0);
+    if (version != 1 && version != 2) throw Error("unsupported model version " + h.value("version", nlohmann::json(0)).dump());
     const size_t data_start = json_field<size_t>(h, "data_offset", "model");
     if (data_start > file.size()) throw Error("truncated (no array data)");
     if (sha256_hex(std::string_view(file).substr(data_start)) != json_field<std::string>(h, "sha256", "model"))
@@ -127,14 +140,25 @@ Model load_model(const std::filesystem::path& path) {
       }
       throw Error(std::string("no array '") + name + "'");
     };
-    const auto [bs, bp] = blob("basis", 5);
     const auto [ls, lp] = blob("U_illum", 2);
     const auto [vs, vp] = blob("U_view", 2);
-    const Index T = bs[2] * bs[3] * bs[4];
-    if (bs[2] != m.height || bs[3] != m.width || bs[4] != m.channels || ls[1] != bs[1] || vs[1] != bs[0])
-      throw Error("array shapes disagree with each other");
-    m.tt.basis = Tensor({T, bs[1], bs[0]});
-    std::memcpy(m.tt.basis.data(), bp, size_t(m.tt.basis.size()) * 4);
+    const Index T = Index(m.width) * m.height * m.channels;
+    if (version == 1) {
+      const auto [bs, bp] = blob("basis", 5);
+      if (bs[2] != m.height || bs[3] != m.width || bs[4] != m.channels || ls[1] != bs[1] || vs[1] != bs[0])
+        throw Error("array shapes disagree with each other");
+      m.tt.basis = Tensor({T, bs[1], bs[0]});
+      std::memcpy(m.tt.basis.data(), bp, size_t(m.tt.basis.size()) * 4);
+    } else {
+      const auto [cs, cp] = blob("core", 3);
+      const auto [ts, tp] = blob("U_texel", 4);
+      if (ts[0] != m.height || ts[1] != m.width || ts[2] != m.channels || ts[3] != cs[2] || ls[1] != cs[1] || vs[1] != cs[0])
+        throw Error("array shapes disagree with each other");
+      m.tt.basis = Tensor({cs[2], cs[1], cs[0]});
+      std::memcpy(m.tt.basis.data(), cp, size_t(m.tt.basis.size()) * 4);
+      m.tt.U_texel = from_c_order(tp, T, ts[3]);
+      m.tt.texel_singular_values = h["singular_values"].value("texel", std::vector<double>{});
+    }
     m.tt.U_illum = from_c_order(lp, ls[0], ls[1]);
     m.tt.U_view = from_c_order(vp, vs[0], vs[1]);
     m.tt.relative_error = h.value("relative_error", 0.0);

@@ -15,15 +15,20 @@ Synthesizer::Synthesizer(const Model& model)
     : model_(model), lights_(model.light_dirs), views_(model.view_dirs) {}
 
 Image Synthesizer::render(const Eigen::VectorXf& l, const Eigen::VectorXf& v) const {
-  const Tensor& T = model_.tt.basis;
-  const Index texels = T.dim(0), rl = T.dim(1), rv = T.dim(2);
+  const TensorTextures& tt = model_.tt;
+  const Tensor& T = tt.basis;  // T, or the core Z when the texel mode is truncated
+  const Index rows = T.dim(0), rl = T.dim(1), rv = T.dim(2);
   if (l.size() != rl || v.size() != rv) throw Error("synthesis: coefficient vectors do not match the model's ranks");
-  // Contract the view mode first (T as a (texels * rl) x rv matrix), then the light mode.
-  const Eigen::Map<const MatrixXf> by_view(T.data(), texels * rl, rv);
+  // Contract the view mode first (T as a (rows * rl) x rv matrix), then the light mode.
+  const Eigen::Map<const MatrixXf> by_view(T.data(), rows * rl, rv);
   const Eigen::VectorXf tv = by_view * v;
-  const Eigen::Map<const MatrixXf> by_light(tv.data(), texels, rl);
+  const Eigen::Map<const MatrixXf> by_light(tv.data(), rows, rl);
   Image img(model_.width, model_.height, model_.channels);
-  Eigen::Map<Eigen::VectorXf>(img.pixels.data(), texels) = by_light * l;
+  Eigen::Map<Eigen::VectorXf> out(img.pixels.data(), tt.texels());
+  if (tt.texels_truncated())
+    out = tt.U_texel * (by_light * l);
+  else
+    out = by_light * l;
   return img;
 }
 

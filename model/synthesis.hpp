@@ -1,6 +1,7 @@
 #pragma once
 // Synthesis from a TensorTextures model (the seed talk): d = T x_illum l^T x_view v^T, with l and
-// v the blended rows of U_illum and U_view for the wanted light and view directions.
+// v the blended rows of U_illum and U_view for the wanted light and view directions; with a
+// truncated texel mode d = U_texel (Z x_illum l^T x_view v^T).
 #include <Eigen/Core>
 
 #include "core/image.hpp"

@@ -17,6 +17,13 @@ Tensor::Tensor(std::vector<Index> shape, float fill) : shape_(std::move(shape)) 
   data_.assign(size_t(n), fill);
 }
 
+void Tensor::reshape(std::vector<Index> shape) {
+  Index n = 1;
+  for (Index d : shape) n *= d;
+  if (n != size()) throw Error("tensor: reshape to " + std::to_string(n) + " elements from " + std::to_string(size()));
+  shape_ = std::move(shape);
+}
+
 Index Tensor::offset(const std::vector<Index>& index) const {
   assert(index.size() == shape_.size());
   Index off = 0;

@@ -29,6 +29,9 @@ class Tensor {
   std::vector<float>& values() { return data_; }
   const std::vector<float>& values() const { return data_; }
 
+  // The same buffer under another shape with as many elements (no data moves). Throws Error.
+  void reshape(std::vector<Index> shape);
+
   // Linear offset of a multi-index (checked in debug builds only: this is an inner loop).
   Index offset(const std::vector<Index>& index) const;
   float& at(const std::vector<Index>& index) { return data_[size_t(offset(index))]; }

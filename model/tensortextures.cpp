@@ -1,6 +1,9 @@
 #include "model/tensortextures.hpp"
 
+#include <algorithm>
 #include <cmath>
+
+#include <Eigen/Cholesky>
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
@@ -8,7 +11,7 @@
 namespace btfkit::model {
 namespace {
 
-constexpr size_t kIllum = 1, kView = 2;
+constexpr size_t kTexel = 0, kIllum = 1, kView = 2;
 
 // Sum of squares, in double, in parallel chunks (a pass over the whole tensor).
 double energy(const Tensor& t) {
@@ -30,6 +33,34 @@ Index choose_rank(const std::vector<double>& sv, Index fixed, double budget, boo
   if (by_error) return rank_for_energy(sv, budget);
   const Index all = Index(sv.size());
   return fixed > 0 ? std::min(fixed, all) : all;
+}
+
+// Truncates the texel mode of m.basis (T) to `rank` columns, last in ST-HOSVD order. T's texel
+// unfolding is the buffer itself, a texels x (R_illum R_view) matrix M: its right singular
+// vectors V come from the small column Gram M^T M, the left ones span M V_r, which is
+// orthonormalised by two rounds of Cholesky QR (Grams in double, products on the parallel mode-n
+// kernels). Then Z = T x_texels U_texel^T.
+void truncate_texel_mode(TensorTextures& m, Index fixed, double budget, bool by_error) {
+  Tensor& T = m.basis;
+  const Index texels = T.dim(kTexel), rl = T.dim(kIllum), rv = T.dim(kView);
+  T.reshape({texels, rl * rv});
+  const ModeBasis b = mode_basis_from_gram(mode_gram(T, 1));
+  m.texel_singular_values = b.singular_values;
+  Index rank = choose_rank(b.singular_values, fixed, budget, by_error);
+  // Directions without energy cannot be orthonormalised from M V and carry nothing: not kept.
+  Index numerical = 0;
+  for (double sv : b.singular_values) numerical += sv > 1e-6 * b.singular_values[0];
+  rank = std::max<Index>(1, std::min({rank, texels, numerical}));
+  Tensor Y = mode_product(T, b.U.leftCols(rank).transpose(), 1);  // M V_r: texels x rank
+  for (int round = 0; round < 2; ++round) {
+    const Eigen::LLT<MatrixXd> llt(mode_gram(Y, 1));
+    if (llt.info() != Eigen::Success) throw Error("TensorTextures: the texel basis is numerically rank-deficient");
+    const MatrixXd L_inv = llt.matrixL().solve(MatrixXd::Identity(rank, rank));
+    Y = mode_product(Y, L_inv.cast<float>(), 1);  // Y L^-T: orthonormal columns
+  }
+  m.U_texel = Eigen::Map<const MatrixXf>(Y.data(), texels, rank);
+  T.reshape({texels, rl, rv});
+  m.basis = mode_product(T, m.U_texel.transpose(), kTexel);
 }
 
 }  // namespace
@@ -55,10 +86,12 @@ Index rank_for_energy(const std::vector<double>& sv, double budget) {
 
 TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
   if (D.modes() != 3) throw Error("TensorTextures: the data tensor must have 3 modes (texels, illuminations, views)");
-  if (o.target_error < 0 || o.illum_rank < 0 || o.view_rank < 0) throw Error("TensorTextures: ranks and target error must not be negative");
+  if (o.target_error < 0 || o.illum_rank < 0 || o.view_rank < 0 || o.texel_rank < 0)
+    throw Error("TensorTextures: ranks and target error must not be negative");
   const double total = energy(D);
   const bool by_error = o.target_error > 0;
-  const double budget = o.target_error * o.target_error * total / 2;  // per decomposed mode
+  const bool texels = by_error ? o.truncate_texels : o.texel_rank > 0;
+  const double budget = o.target_error * o.target_error * total / (texels ? 3 : 2);  // per decomposed mode
   TensorTextures m;
 
   if (o.method == Method::Hosvd) {
@@ -114,11 +147,16 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
       if (converged) break;
     }
   }
+  if (texels) {
+    truncate_texel_mode(m, o.texel_rank, budget, by_error);
+    m.relative_error = error_of(m.basis);
+  }
   return m;
 }
 
 Tensor reconstruct(const TensorTextures& m) {
-  return mode_product(mode_product(m.basis, m.U_illum, kIllum), m.U_view, kView);
+  const Tensor lv = mode_product(mode_product(m.basis, m.U_illum, kIllum), m.U_view, kView);
+  return m.texels_truncated() ? mode_product(lv, m.U_texel, kTexel) : lv;
 }
 
 }  // namespace btfkit::model

@@ -183,6 +183,23 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
   const Result y = run("synth " + m + " --view 30,45 --light 20,100 --out " + (dir.path / "t.exr").string(), dir.path);
   CHECK(y.code == 0);
   CHECK(fs::exists(dir.path / "t.exr"));
+  SECTION("the texel mode truncated as well: smaller, builds, evaluates and synthesises") {
+    const std::string m2 = (dir.path / "m2.btfm").string();
+    const Result b2 = run("build " + r + " --out " + m2 + " --ranks 12,5,4 --json", dir.path);
+    REQUIRE(b2.code == 0);
+    const auto j2 = nlohmann::json::parse(b2.out);
+    CHECK(j2["ranks"]["texel"] == 12);
+    CHECK(j2["singular_values"]["texel"].size() == 20);  // all R_illum R_view of them
+    CHECK(j2["storage_bytes"].get<double>() < j["storage_bytes"].get<double>());
+    CHECK(j2["relative_error"].get<double>() >= j["relative_error"].get<double>());
+    const Result e2 = run("eval " + m2 + " " + r + " --json --holdout 1", dir.path);
+    REQUIRE(e2.code == 0);
+    CHECK(nlohmann::json::parse(e2.out)["tensortextures"]["rmse"].get<double>() >= ev["tensortextures"]["rmse"].get<double>());
+    CHECK(run("synth " + m2 + " --view 30,45 --light 20,100 --out " + (dir.path / "t2.exr").string(), dir.path).code == 0);
+    const Result alone = run("build " + r + " --out " + m2 + " --truncate-texels", dir.path);
+    CHECK(alone.code == 1);
+    CHECK_THAT(alone.err, Contains("--truncate-texels goes with --target-error"));
+  }
   SECTION("bad ranks and directions are one-line errors") {
     const Result bad = run("build " + r + " --out " + m + " --ranks 5,3", dir.path);
     CHECK(bad.code == 1);

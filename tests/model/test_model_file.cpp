@@ -1,4 +1,5 @@
 // The model file round trip, its errors, and synthesis at sampled directions.
+#include <cstring>
 #include <fstream>
 
 #include <catch2/catch.hpp>
@@ -17,7 +18,8 @@ using Catch::Matchers::Contains;
 
 namespace {
 
-Model small_model() {
+// texel_rank 0: the texel mode whole (file version 1); otherwise truncated (version 2).
+Model small_model(Index texel_rank = 0) {
   Model m;
   m.width = 5;
   m.height = 4;
@@ -29,6 +31,7 @@ Model small_model() {
   DecompositionOptions o;
   o.illum_rank = 4;
   o.view_rank = 3;
+  o.texel_rank = texel_rank;
   m.tt = decompose(D, o);
   m.metadata = {{"source", "test"}};
   return m;
@@ -36,11 +39,19 @@ Model small_model() {
 
 }  // namespace
 
-TEST_CASE("model file round trip", "[model][file]") {
+TEST_CASE("model file round trip, with the texel mode whole or truncated", "[model][file]") {
   test::TempDir dir("model");
-  const Model m = small_model();
+  const Index texel_rank = GENERATE(0, 6);
+  const Model m = small_model(texel_rank);
   save_model(dir / "m.btfm", m);
+  const std::string bytes = test::slurp(dir / "m.btfm");
+  std::uint64_t header_bytes = 0;
+  std::memcpy(&header_bytes, bytes.data() + 8, 8);  // little-endian, as this machine
+  CHECK(nlohmann::json::parse(bytes.substr(16, header_bytes))["version"] == (texel_rank ? 2 : 1));
   const Model r = load_model(dir / "m.btfm");
+  CHECK(r.tt.texels_truncated() == (texel_rank > 0));
+  CHECK(r.tt.U_texel == m.tt.U_texel);
+  CHECK(r.tt.texel_singular_values == m.tt.texel_singular_values);
   CHECK(r.width == 5);
   CHECK(r.channels == 3);
   CHECK(r.tt.basis.shape() == m.tt.basis.shape());
@@ -71,7 +82,7 @@ TEST_CASE("model file errors: not a model, truncated, corrupt", "[model][file]")
 }
 
 TEST_CASE("synthesis at a sampled pair of directions is the model's reconstruction of that image", "[model][synthesis]") {
-  const Model m = small_model();
+  const Model m = small_model(GENERATE(0, 6));
   const Synthesizer s(m);
   const Tensor R = reconstruct(m.tt);
   for (int l = 0; l < 7; l += 3)

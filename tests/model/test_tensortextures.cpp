@@ -47,7 +47,7 @@ TEST_CASE("at the true multilinear rank every method is exact", "[model][tensort
 
 TEST_CASE("full rank: the efficient route reproduces the data like the textbook N-mode SVD", "[model][tensortextures]") {
   const Tensor D = random_tensor({50, 6, 5}, 9);
-  const TensorTextures m = decompose(D, {Method::Hosvd, 0, 0, 0, 10, 1e-7});
+  const TensorTextures m = decompose(D, {.method = Method::Hosvd});
   const NModeSvd s = hosvd_textbook(D);
   CHECK(brute_error(D, m) < 1e-5);
   for (size_t k = 0; k < 6; ++k) CHECK(m.illum_singular_values[k] == Approx(s.modes[1].singular_values[k]).epsilon(1e-5));
@@ -103,4 +103,48 @@ TEST_CASE("ranks from a target error meet it with the fewest components", "[mode
   CHECK(rank_for_energy({3, 2, 1}, 1.0) == 2);   // dropping 1^2 = 1 fits the budget
   CHECK(rank_for_energy({3, 2, 1}, 4.9) == 2);   // 1 + 4 = 5 does not
   CHECK(rank_for_energy({3, 2, 1}, 100) == 1);   // never below one component
+}
+
+TEST_CASE("texel mode at full rank: lossless, and its singular values are the textbook ones", "[model][tensortextures][texel]") {
+  const Tensor D = random_tensor({40, 5, 4}, 21);
+  // All illumination and view components: T is D rotated, so T's texel unfolding has D's texel
+  // singular values.
+  const TensorTextures m = decompose(D, {.method = Method::Hosvd, .texel_rank = 20});
+  REQUIRE(m.texels_truncated());
+  CHECK(m.basis.shape() == std::vector<Index>{20, 5, 4});
+  CHECK(m.U_texel.rows() == 40);
+  CHECK(m.texels() == 40);
+  CHECK((m.U_texel.transpose() * m.U_texel - MatrixXf::Identity(20, 20)).cwiseAbs().maxCoeff() < 1e-5);
+  CHECK(brute_error(D, m) < 1e-5);
+  const NModeSvd s = hosvd_textbook(D);
+  REQUIRE(m.texel_singular_values.size() == 20);
+  for (size_t k = 0; k < 20; ++k) CHECK(m.texel_singular_values[k] == Approx(s.modes[0].singular_values[k]).epsilon(1e-4));
+}
+
+TEST_CASE("texel mode truncated: the error adds exactly the discarded texel energy", "[model][tensortextures][texel]") {
+  const Tensor D = low_rank(0.3);
+  DecompositionOptions o;
+  o.illum_rank = 3;
+  o.view_rank = 2;
+  const TensorTextures whole = decompose(D, o);
+  o.texel_rank = 4;
+  const TensorTextures m = decompose(D, o);
+  CHECK(m.basis.shape() == std::vector<Index>{4, 3, 2});
+  CHECK(m.U_illum == whole.U_illum);  // the texel mode comes last and changes nothing before it
+  double total = 0;
+  for (float v : D.values()) total += double(v) * v;
+  double dropped = 0;
+  for (size_t k = 4; k < m.texel_singular_values.size(); ++k) dropped += std::pow(m.texel_singular_values[k], 2);
+  const double expected = std::sqrt(whole.relative_error * whole.relative_error + dropped / total);
+  CHECK(m.relative_error == Approx(expected).epsilon(1e-4));
+  CHECK(brute_error(D, m) == Approx(m.relative_error).epsilon(1e-3));
+  CHECK(m.storage_floats() == 4 * 3 * 2 + 9 * 3 + 7 * 2 + 200 * 4);
+  // By error target, three modes share the budget and the target still holds.
+  for (double target : {0.5, 0.3}) {
+    const TensorTextures t = decompose(D, {.target_error = target, .truncate_texels = true});
+    INFO("target " << target << ": texel rank " << t.U_texel.cols());
+    REQUIRE(t.texels_truncated());
+    CHECK(t.U_texel.cols() < 6);
+    CHECK(brute_error(D, t) <= target + 1e-6);
+  }
 }
