@@ -1,6 +1,6 @@
 // The TensorTextures build at the size of a Bonn UBO2003 material (81 views x 81 lights x
 // 256 x 256 x 3, float32: 5.2 GB in memory), against the bound the machine's GEMM rate sets.
-//   build/bench/bench_model [illum_rank view_rank] [method]
+//   build/bench/bench_model [illum_rank view_rank] [method] [texel_rank]
 // Prints the measured GEMM rate, the flops of the Gram and projection products, time and peak
 // memory (ru_maxrss) of the decomposition, and the time to synthesise one texture.
 #include <sys/resource.h>
@@ -32,6 +32,7 @@ double peak_gib() {
 int main(int argc, char** argv) {
   const Index rl = argc > 2 ? std::stol(argv[1]) : 16, rv = argc > 2 ? std::stol(argv[2]) : 16;
   const std::string method = argc > 3 ? argv[3] : "sthosvd";
+  const Index rt = argc > 4 ? std::stol(argv[4]) : 0;  // 0: the texel mode kept whole
   const Index W = 256, H = 256, C = 3, L = 81, V = 81, T = W * H * C;
 
   // GEMM rate, the way the decomposition multiplies: tall float blocks times small matrices, on
@@ -84,17 +85,18 @@ int main(int argc, char** argv) {
   o.illum_rank = rl;
   o.view_rank = rv;
   o.hooi_iterations = 3;
+  o.texel_rank = rt;
   t = Clock::now();
   const TensorTextures m = decompose(D, o);
   const double build_s = seconds(t);
-  const double basis_gb = double(m.basis.size()) * 4 / 1e9, data_gb = double(D.size()) * 4 / 1e9;
+  const double basis_gb = double(m.storage_floats()) * 4 / 1e9, data_gb = double(D.size()) * 4 / 1e9;
   // Flops of the products ST-HOSVD does (views first when V/rv >= L/rl): two Grams of D
   // (symmetric rank updates: T L V (L+1) and T L V (V+1) multiply-adds), the projection onto
   // U_view (2 T L V rv), the Gram of that (T rv L (L+1)), the projection onto U_illum (2 T L rl rv).
   const double TL = double(T) * L;
   const double flops = TL * V * (L + 1) + TL * V * (V + 1) + 2 * TL * V * rv + double(T) * rv * L * (L + 1) + 2 * TL * rl * rv;
-  std::printf("%s ranks %ld,%ld: %.1f s, relative error %.4f, basis %.2f GB, peak RSS %.2f GiB = %.2fx (data + basis)\n",
-              method.c_str(), long(rl), long(rv), build_s, m.relative_error, basis_gb, peak_gib(),
+  std::printf("%s ranks %ld,%ld,%ld: %.1f s, relative error %.4f, basis %.2f GB, peak RSS %.2f GiB = %.2fx (data + basis)\n",
+              method.c_str(), long(rt), long(rl), long(rv), build_s, m.relative_error, basis_gb, peak_gib(),
               peak_gib() * 1.073741824 / (data_gb + basis_gb));
   std::printf("products: %.0f GFLOP (ST-HOSVD count)\n", flops / 1e9);
 

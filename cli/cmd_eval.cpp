@@ -10,6 +10,7 @@
 #include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
 #include "core/error.hpp"
+#include "core/json_io.hpp"
 #include "model/model_file.hpp"
 #include "model/pca.hpp"
 #include "model/synthesis.hpp"
@@ -75,11 +76,57 @@ std::pair<double, bool> held_out_error(const model::Model& m, const model::Tenso
   return {std::sqrt(sq / double(D.dim(0) * others)), clamped};
 }
 
+Index nearest(const std::vector<Eigen::Vector3d>& dirs, const Eigen::Vector3d& d) {
+  Index best = 0;
+  for (size_t i = 1; i < dirs.size(); ++i)
+    if (dirs[i].dot(d) > dirs[size_t(best)].dot(d)) best = Index(i);
+  return best;
+}
+
+double rmse_image(const Image& img, const float* truth) {
+  double sq = 0;
+  for (size_t t = 0; t < img.pixels.size(); ++t) sq += double(img.pixels[t] - truth[t]) * (img.pixels[t] - truth[t]);
+  return std::sqrt(sq / double(img.pixels.size()));
+}
+
+// Every image of a second capture of the material, at directions the model was not built from:
+// predicted by interpolation, and, for comparison, by the nearest sampled light and view.
+nlohmann::json novel_directions(const model::Model& m, const model::BtfData& n, const std::string& name) {
+  if (n.width != m.width || n.height != m.height || n.channels != m.channels)
+    throw Error("eval: " + name + " has " + std::to_string(n.width) + "x" + std::to_string(n.height) + "x" +
+                std::to_string(n.channels) + " textures, the model " + std::to_string(m.width) + "x" +
+                std::to_string(m.height) + "x" + std::to_string(m.channels) + " (rectify both at the same texel density)");
+  const model::Synthesizer s(m);
+  const Index lights = n.D.dim(1), T = n.D.dim(0);
+  double sq = 0, sq_nearest = 0;
+  long images = 0, clamped = 0;
+  nlohmann::json rows = nlohmann::json::array();
+  for (Index v = 0; v < n.D.dim(2); ++v)
+    for (Index l = 0; l < lights; ++l) {
+      if (!n.present[size_t(l + lights * v)]) continue;
+      const float* truth = n.D.data() + (l + lights * v) * T;
+      const Eigen::Vector3d& vd = n.view_dirs[size_t(v)];
+      const Eigen::Vector3d& ld = n.light_dirs[size_t(l)];
+      bool c = false;
+      const double r = rmse_image(s.render(vd, ld, &c), truth);
+      const double rn = rmse_image(s.render(Eigen::VectorXf(m.tt.U_illum.row(nearest(m.light_dirs, ld))),
+                                            Eigen::VectorXf(m.tt.U_view.row(nearest(m.view_dirs, vd)))), truth);
+      sq += r * r, sq_nearest += rn * rn;
+      ++images, clamped += c;
+      rows.push_back({{"light", l}, {"view", v}, {"light_dir", json_vec3(ld)}, {"view_dir", json_vec3(vd)},
+                      {"rmse", r}, {"nearest_rmse", rn}, {"clamped", c}});
+    }
+  if (images == 0) throw Error("eval: " + name + " has no images");
+  const double rmse = std::sqrt(sq / double(images)), rmse_nearest = std::sqrt(sq_nearest / double(images));
+  return {{"input", name}, {"images", images}, {"clamped", clamped}, {"rmse", rmse}, {"psnr_db", psnr(rmse)},
+          {"nearest_rmse", rmse_nearest}, {"nearest_psnr_db", psnr(rmse_nearest)}, {"per_image", rows}};
+}
+
 }  // namespace
 
 Command add_eval_command(CLI::App& app) {
   struct Options {
-    std::string model, input;
+    std::string model, input, novel;
     int holdout = 4, threads = 0;
     bool json = false, per_image = false;
   };
@@ -89,6 +136,10 @@ Command add_eval_command(CLI::App& app) {
   sub->add_option("INPUT", o->input, "The rectified set, Bonn folder or Bonn .zip it was built from")->required();
   sub->add_option("--holdout", o->holdout, "Lights and views to leave out, one at a time, for the interpolation test (default 4 each)")
       ->check(CLI::NonNegativeNumber);
+  sub->add_option("--novel", o->novel,
+                  "A second capture of the material at other directions (rectified set or Bonn folder/zip): "
+                  "predict each of its images from the model")
+      ->check(CLI::ExistingPath);
   sub->add_flag("--per-image", o->per_image, "Print every image's row, not only the summary");
   sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_flag("--json", o->json, "Machine-readable results on stdout");
@@ -133,6 +184,11 @@ Command add_eval_command(CLI::App& app) {
             };
             nlohmann::json held_lights = nlohmann::json::array(), held_views = nlohmann::json::array();
             const double rmse_held = held_out(1, held_lights), rmse_held_views = held_out(2, held_views);
+            nlohmann::json novel;
+            if (!o->novel.empty()) {
+              std::string novel_kind;
+              novel = novel_directions(m, load_btf_input(o->novel, in, novel_kind), o->novel);
+            }
             if (o->json) {
               nlohmann::json j = {{"model", o->model}, {"input", o->input}, {"images", images},
                                   {"tensortextures", {{"rmse", rmse_tt}, {"psnr_db", psnr(rmse_tt)}, {"storage_floats", storage}}},
@@ -141,6 +197,7 @@ Command add_eval_command(CLI::App& app) {
                                   {"held_out_lights", {{"rmse", rmse_held}, {"psnr_db", psnr(rmse_held)}, {"lights", held_lights}}},
                                   {"held_out_views", {{"rmse", rmse_held_views}, {"psnr_db", psnr(rmse_held_views)}, {"views", held_views}}},
                                   {"per_image", rows}};
+              if (!novel.is_null()) j["novel_directions"] = novel;
               std::printf("%s\n", j.dump(2).c_str());
               return 0;
             }
@@ -162,6 +219,14 @@ Command add_eval_command(CLI::App& app) {
             if (!held_views.empty())
               std::printf("  %-34s %-12.6f %-10.2f (%zu views left out, one at a time)\n", "TensorTextures, held-out views",
                           rmse_held_views, psnr(rmse_held_views), held_views.size());
+            if (!novel.is_null()) {
+              const long n = novel["images"], c = novel["clamped"];
+              std::printf("  %-34s %-12.6f %-10.2f (%ld images of %s", "TensorTextures, new directions",
+                          novel["rmse"].get<double>(), novel["psnr_db"].get<double>(), n, o->novel.c_str());
+              if (c) std::printf(", %ld outside the sampled directions", c);
+              std::printf(")\n  %-34s %-12.6f %-10.2f (for comparison)\n", "  nearest sampled pair instead",
+                          novel["nearest_rmse"].get<double>(), novel["nearest_psnr_db"].get<double>());
+            }
             return 0;
           }};
 }

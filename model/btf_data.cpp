@@ -27,7 +27,8 @@ BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views,
   b.D = Tensor({T, lights, views});
   b.light_dirs.assign(size_t(lights), Eigen::Vector3d::Zero());
   b.view_dirs.assign(size_t(views), Eigen::Vector3d::Zero());
-  std::vector<char> present(size_t(lights) * size_t(views), 0);
+  std::vector<char>& present = b.present;
+  present.assign(size_t(lights) * size_t(views), 0);
   // Per texel: sum and count of valid values, for filling holes with the texel's mean.
   std::vector<double> sum(size_t(T), 0.0);
   std::vector<int> count(size_t(T), 0);

@@ -26,6 +26,7 @@ struct BtfData {
   std::vector<Eigen::Vector3d> view_dirs;    // per view index
   long filled_values = 0;                    // tensor entries filled as described above
   long missing_images = 0;                   // (light, view) cells with no accepted image
+  std::vector<char> present;                 // per cell (light + lights * view): had an image
 };
 
 struct BtfImage {

@@ -7,9 +7,13 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/build.sh" btfkit
 out=${BTFKIT_DEMO_DIR:-$root/demo}
 btfkit="$root/build/btfkit"
-rm -rf "$out/session" "$out/rectified" "$out/model.btfm"
+rm -rf "$out/session" "$out/rectified" "$out/model.btfm" "$out/novel-session" "$out/novel-rectified"
 "$btfkit" sim --config "$root/examples/sim/demo.json" --out "$out/session"
 "$btfkit" info "$out/session"
 "$btfkit" rectify "$out/session" --out "$out/rectified"
 "$btfkit" build "$out/rectified" --out "$out/model.btfm" --ranks 0,12,8
-"$btfkit" eval "$out/model.btfm" "$out/rectified"
+# A second, small capture of the same material at directions between the demo's: the model's
+# predictions of those images are the eval's "new directions" row.
+"$btfkit" sim --config "$root/examples/sim/demo-novel.json" --out "$out/novel-session" -q
+"$btfkit" rectify "$out/novel-session" --out "$out/novel-rectified" -q
+"$btfkit" eval "$out/model.btfm" "$out/rectified" --novel "$out/novel-rectified"

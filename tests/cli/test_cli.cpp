@@ -2,6 +2,7 @@
 // by a command that fails.
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -182,6 +183,31 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
   CHECK(ev["held_out_views"]["rmse"].get<double>() > 0);
   const Result y = run("synth " + m + " --view 30,45 --light 20,100 --out " + (dir.path / "t.exr").string(), dir.path);
   CHECK(y.code == 0);
+  SECTION("new directions: the training set itself is predicted exactly as reconstructed, a second capture by interpolation") {
+    const Result same = run("eval " + m + " " + r + " --json --holdout 0 --novel " + r, dir.path);
+    REQUIRE(same.code == 0);
+    const auto js = nlohmann::json::parse(same.out);
+    CHECK(js["novel_directions"]["images"] == 40);
+    CHECK(js["novel_directions"]["clamped"] == 0);
+    CHECK(js["novel_directions"]["rmse"].get<double>() == Approx(js["tensortextures"]["rmse"].get<double>()).epsilon(1e-4));
+    CHECK(js["novel_directions"]["nearest_rmse"].get<double>() == Approx(js["novel_directions"]["rmse"].get<double>()).epsilon(1e-4));
+    std::ofstream(dir.path / "novel.json") << R"({"views": {"rings": [{"theta_deg": 20, "count": 1, "phi_offset_deg": 70}]},
+      "lights": {"rings": [{"theta_deg": 30, "count": 2, "phi_offset_deg": 20}]}})";
+    const std::string ns = (dir.path / "ns").string(), nr = (dir.path / "nr").string();
+    REQUIRE(run("sim --config " + (dir.path / "novel.json").string() + " --out " + ns +
+                " --width 640 --height 480 --supersampling 2 --texels-per-mm 1 -q", dir.path).code == 0);
+    REQUIRE(run("rectify " + ns + " --out " + nr + " --texels-per-mm 1 -q", dir.path).code == 0);
+    const Result novel = run("eval " + m + " " + r + " --json --holdout 0 --novel " + nr, dir.path);
+    REQUIRE(novel.code == 0);
+    const auto jn = nlohmann::json::parse(novel.out)["novel_directions"];
+    CHECK(jn["images"] == 2);
+    CHECK(jn["clamped"] == 0);
+    CHECK(jn["per_image"][0]["view_dir"][2].get<double>() == Approx(std::cos(20 * M_PI / 180)).margin(1e-6));
+    CHECK(jn["rmse"].get<double>() > 0);
+    CHECK(jn["rmse"].get<double>() < 0.2);
+    const Result text = run("eval " + m + " " + r + " --holdout 0 --novel " + nr, dir.path);
+    CHECK_THAT(text.out, Contains("TensorTextures, new directions") && Contains("nearest sampled pair instead"));
+  }
   CHECK(fs::exists(dir.path / "t.exr"));
   SECTION("the texel mode truncated as well: smaller, builds, evaluates and synthesises") {
     const std::string m2 = (dir.path / "m2.btfm").string();
