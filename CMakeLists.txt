@@ -30,6 +30,8 @@ find_package(CLI11 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
+pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
 
 # One static library per module; the include root is the repository root, so
 # code says #include "core/direction.hpp".
@@ -43,13 +45,14 @@ endfunction()
 
 btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
                         OpenSSL::Crypto PkgConfig::LIBZIP Threads::Threads)
+btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD PkgConfig::LIBV4L2 Threads::Threads)
 btfkit_module(model DEPS btfkit_core Eigen3::Eigen)
 btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres)
-btfkit_module(sim DEPS btfkit_core apriltag::apriltag apriltag::apriltag-utils)
+btfkit_module(sim DEPS btfkit_acquisition btfkit_core apriltag::apriltag apriltag::apriltag-utils)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(btfkit ${cli_sources})
-target_link_libraries(btfkit PRIVATE btfkit_model btfkit_rectify btfkit_sim btfkit_core CLI11::CLI11)
+target_link_libraries(btfkit PRIVATE btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
 
 if(BTFKIT_BUILD_TESTS)
   enable_testing()

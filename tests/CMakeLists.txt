@@ -4,14 +4,16 @@ include(Catch)
 # One test executable per module, sources mirroring the module folders; tests/support/ holds
 # header-only helpers.
 function(btfkit_test_suite name)
-  cmake_parse_arguments(T "" "" "DEPS" ${ARGN})
+  cmake_parse_arguments(T "RUNS_BINARY" "" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
   add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp)
   target_link_libraries(test_${name} PRIVATE ${T_DEPS} Catch2::Catch2)
   target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_definitions(test_${name} PRIVATE
-    BTFKIT_BINARY="$<TARGET_FILE:btfkit>")
-  add_dependencies(test_${name} btfkit)
+  # Suites that run the btfkit command need it built first; the others build without it.
+  if(T_RUNS_BINARY)
+    target_compile_definitions(test_${name} PRIVATE BTFKIT_BINARY="$<TARGET_FILE:btfkit>")
+    add_dependencies(test_${name} btfkit)
+  endif()
   catch_discover_tests(test_${name} TEST_PREFIX "${name}: ")
 endfunction()
 
@@ -19,7 +21,8 @@ btfkit_test_suite(core DEPS btfkit_core)
 btfkit_test_suite(sim DEPS btfkit_sim btfkit_core)
 btfkit_test_suite(model DEPS btfkit_model btfkit_sim btfkit_core)
 btfkit_test_suite(rectify DEPS btfkit_rectify btfkit_sim btfkit_core)
-btfkit_test_suite(cli DEPS btfkit_core nlohmann_json::nlohmann_json)
+btfkit_test_suite(acquisition DEPS btfkit_acquisition btfkit_core)
+btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_core nlohmann_json::nlohmann_json)
 
 # catch_discover_tests passes test names through CMake lists: a name with ';' or '[' would be
 # split or merged. Test names here use neither.
