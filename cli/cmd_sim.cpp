@@ -74,7 +74,7 @@ Command add_sim_command(CLI::App& app) {
             ProgressOptions progress;
             progress.enabled = !o->quiet;
             const auto s = sim::run_sim_capture(c, o->out, progress);
-            std::printf("btfkit sim: %ld frames (%s, %s) in %s -> %s\n", s.frames,
+            std::printf("btfkit sim: %ld frames (%s, %s) in %s -> %s\n", s.captured,
                         c.material.name.c_str(), format_bytes(s.bytes).c_str(),
                         format_duration(s.seconds).c_str(), o->out.c_str());
             return 0;

@@ -50,12 +50,15 @@ void from_json(const nlohmann::json& j, FrameTruth& t) {
   t.texture_file = json_field<std::string>(j, "texture", ctx);
 }
 
-TruthWriter::TruthWriter(const fs::path& session_dir, const TruthHeader& header)
+TruthWriter::TruthWriter(const fs::path& session_dir, const TruthHeader& header, bool resume)
     : dir_(session_dir / "truth") {
   std::error_code ec;
   fs::create_directories(dir_ / "textures", ec);
   if (ec) throw FileError(dir_, "cannot create directory: " + ec.message());
-  write_json_file(dir_ / "truth.json", nlohmann::json(header));
+  if (resume && fs::exists(dir_ / "truth.json"))
+    drop_truncated_last_line(dir_ / "frames.jsonl");
+  else
+    write_json_file(dir_ / "truth.json", nlohmann::json(header));
   records_ = std::make_unique<JsonlAppender>(dir_ / "frames.jsonl");
 }
 
@@ -87,8 +90,7 @@ GroundTruth read_ground_truth(const fs::path& session_dir) {
   g.header = read_json_file_as<TruthHeader>(header);
   for_each_jsonl_record(g.dir / "frames.jsonl", [&](long, const nlohmann::json& j) {
     FrameTruth t = j.get<FrameTruth>();
-    if (!g.frames.emplace(t.frame, t).second)
-      throw Error("frame " + std::to_string(t.frame) + " is recorded twice");
+    g.frames[t.frame] = t;
   });
   return g;
 }

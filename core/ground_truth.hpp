@@ -48,7 +48,8 @@ void from_json(const nlohmann::json& j, FrameTruth& t);
 // Writes truth/ of a session. Thread-safe like SessionWriter.
 class TruthWriter {
  public:
-  TruthWriter(const std::filesystem::path& session_dir, const TruthHeader& header);
+  // `resume`: keep what truth/ holds and append (a truncated last record is cut off).
+  TruthWriter(const std::filesystem::path& session_dir, const TruthHeader& header, bool resume = false);
   ~TruthWriter();
   TruthWriter(const TruthWriter&) = delete;
   TruthWriter& operator=(const TruthWriter&) = delete;
@@ -67,7 +68,9 @@ struct GroundTruth {
   const FrameTruth& frame(long index) const;  // throws Error if absent
 };
 
-// Reads SESSION/truth; FileError naming the file and line on bad input.
+// Reads SESSION/truth; FileError naming the file and line on bad input. A resumed session may
+// record a frame twice (its truth was stored, its frame was not, and it was taken again): the
+// last record wins.
 GroundTruth read_ground_truth(const std::filesystem::path& session_dir);
 
 }  // namespace btfkit

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 
 namespace btfkit {
@@ -33,6 +34,18 @@ void JsonlAppender::append(const nlohmann::json& record) {
     off += size_t(n);
   }
   if (::fsync(fd_) != 0) throw FileError(path_, std::string("fsync failed: ") + std::strerror(errno));
+}
+
+std::size_t drop_truncated_last_line(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return 0;
+  const std::string text = read_file(path);
+  const size_t keep = text.rfind('\n') == std::string::npos ? 0 : text.rfind('\n') + 1;
+  if (keep == text.size()) return 0;
+  if (::truncate(path.c_str(), off_t(keep)) != 0)
+    throw FileError(path, std::string("cannot cut the truncated last record: ") + std::strerror(errno));
+  fsync_path(path);
+  return text.size() - keep;
 }
 
 }  // namespace btfkit

@@ -49,6 +49,13 @@ void Progress::finish() {
   if (options_.enabled) draw(true);
 }
 
+void Progress::note(const std::string& message) {
+  if (!options_.enabled) return;
+  std::lock_guard lock(mutex_);
+  std::fprintf(options_.stream, terminal_ ? "\r\033[K%s: %s\n" : "%s: %s\n", label_.c_str(), message.c_str());
+  std::fflush(options_.stream);
+}
+
 void Progress::draw(bool final_line) {
   double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   long done = done_.load();

@@ -25,6 +25,8 @@ class Progress {
   Progress& operator=(const Progress&) = delete;
 
   void advance(long n = 1);
+  // A message on a line of its own (the bar is redrawn below it); printed even in plain mode.
+  void note(const std::string& message);
   void finish();  // prints the final line (count, elapsed time, mean rate)
   long done() const { return done_.load(); }
 

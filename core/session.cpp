@@ -154,8 +154,20 @@ void from_json(const nlohmann::json& j, FrameRecord& r) {
   if (r.sha256.size() != 64) throw Error(ctx + ": 'sha256' must be 64 hex digits");
 }
 
-SessionWriter::SessionWriter(const fs::path& dir, SessionHeader header, const Board& board)
+SessionWriter::SessionWriter(const fs::path& dir, SessionHeader header, const Board& board, SessionOpen mode)
     : dir_(dir), header_(std::move(header)) {
+  if (mode == SessionOpen::Resume) {
+    const fs::path path = dir_ / kSessionFile;
+    if (!fs::exists(path)) throw FileError(dir_, "holds no capture session to resume");
+    SessionHeader stored = read_json_file_as<SessionHeader>(path);
+    header_.created_utc = stored.created_utc;
+    // The same plan, or resuming would mix two captures: compare everything but the date.
+    if (nlohmann::json(stored) != nlohmann::json(header_))
+      throw FileError(path, "was planned differently (another rig file or plan?); resume with the same one, or start a new directory");
+    drop_truncated_last_line(dir_ / kJournalFile);
+    journal_ = std::make_unique<JsonlAppender>(dir_ / kJournalFile);
+    return;
+  }
   if (fs::exists(dir_ / kJournalFile) || fs::exists(dir_ / kSessionFile))
     throw FileError(dir_, "already holds a capture session; choose a new directory");
   if (header_.created_utc.empty()) header_.created_utc = utc_timestamp();

@@ -82,12 +82,20 @@ void from_json(const nlohmann::json& j, SessionHeader& h);
 void to_json(nlohmann::json& j, const FrameRecord& r);
 void from_json(const nlohmann::json& j, FrameRecord& r);
 
-// Writes a new session. Thread-safe: write_frame may be called from several threads at once (the
+enum class SessionOpen {
+  Create,  // a new session: the directory must not hold one
+  Resume,  // continue one: session.json must match the header given (the same plan), a
+           // truncated last journal line is cut off (its frame is taken again)
+};
+
+// Writes a new session, or continues one. Thread-safe: write_frame may be called from several threads at once (the
 // image encoding runs in parallel, the journal append is serialised).
 class SessionWriter {
  public:
   // Creates `dir` (which must not already hold a session), frames/, session.json and board.json.
-  SessionWriter(const std::filesystem::path& dir, SessionHeader header, const Board& board);
+  // Resume: throws FileError if there is no session, or it was planned differently.
+  SessionWriter(const std::filesystem::path& dir, SessionHeader header, const Board& board,
+                SessionOpen mode = SessionOpen::Create);
   ~SessionWriter();
   SessionWriter(const SessionWriter&) = delete;
   SessionWriter& operator=(const SessionWriter&) = delete;

@@ -30,6 +30,7 @@ void SimConfig::validate() const {
     throw Error("sim config: camera.supersampling must be 1..16");
   if (camera.blur_sigma_px < 0) throw Error("sim config: camera.blur_sigma_px must be >= 0");
   if (!(camera.distance_mm > 0)) throw Error("sim config: camera.distance_mm must be positive");
+  if (camera.frame_rate_hz < 0) throw Error("sim config: camera.frame_rate_hz must be >= 0");
   sensor.validate();
   if (views.rings.empty() && views.count < 1) throw Error("sim config: views.count must be >= 1");
   if (dome.layout.rings.empty() && dome.layout.count < 1)
@@ -136,7 +137,7 @@ void to_json(json& j, const SimConfig& c) {
                                    {"p2", cam.distortion.p2}}},
                    {"supersampling", cam.supersampling}, {"blur_sigma_px", cam.blur_sigma_px},
                    {"distance_mm", cam.distance_mm}, {"pose_jitter_mm", cam.pose_jitter_mm},
-                   {"pose_jitter_deg", cam.pose_jitter_deg}}},
+                   {"pose_jitter_deg", cam.pose_jitter_deg}, {"frame_rate_hz", cam.frame_rate_hz}}},
        {"sensor", {{"exposure_us", s.exposure_us}, {"gain", s.gain}, {"full_well_e", s.full_well_e},
                    {"read_noise_e", s.read_noise_e}, {"e_per_radiance_s", s.e_per_radiance_s},
                    {"noise", s.noise}, {"bit_depth", s.bit_depth},
@@ -186,6 +187,7 @@ void update_from_json(SimConfig& c, const json& j) {
     f.get("distance_mm", cam.distance_mm);
     f.get("pose_jitter_mm", cam.pose_jitter_mm);
     f.get("pose_jitter_deg", cam.pose_jitter_deg);
+    f.get("frame_rate_hz", cam.frame_rate_hz);
     if (const json* d = f.child("distortion")) {
       Fields g(*d, "camera.distortion");
       g.get("k1", cam.distortion.k1);

@@ -26,6 +26,7 @@ struct SimCameraConfig {
   double distance_mm = 450;   // from the sample centre
   double pose_jitter_mm = 0.5;   // true pose differs from the nominal one by about this much
   double pose_jitter_deg = 0.3;  // and this much rotation
+  double frame_rate_hz = 0;      // > 0: frames come at this rate, as from a streaming camera
 
   CameraModel model() const;  // intrinsics with the defaults resolved
 };

@@ -36,6 +36,7 @@ void SimDome::switch_on(int led) {
     throw Error("simulated dome: no LED " + std::to_string(led) + " (it has " +
                 std::to_string(size()) + ")");
   lit_ = led;
+  ++switches_;
 }
 
 Eigen::Matrix3d SimTurntable::rig_to_sample() const {

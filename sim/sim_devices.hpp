@@ -1,15 +1,18 @@
 #pragma once
-// The simulated rig's three devices, kept apart with narrow interfaces so the acquisition layer
-// can put each behind its Camera / LightDome / Turntable interface.
+// The simulated rig's devices. SimDome and SimTurntable are the acquisition LightDome and
+// Turntable; SimCamera is the renderer behind the acquisition Camera (sim/sim_rig.hpp).
 //   SimCamera    renders what the real camera would record: optics, supersampling, blur, sensor.
 //   SimDome      LEDs at fixed positions in the rig frame; one (or none) lit at a time.
 //   SimTurntable rotates the sample (and its frame) about the rig's z axis.
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "acquisition/light_dome.hpp"
+#include "acquisition/turntable.hpp"
 #include "core/camera_model.hpp"
 #include "core/image.hpp"
 #include "sim/render.hpp"
@@ -42,27 +45,31 @@ class SimCamera {
   std::optional<SampleSet> view_;
 };
 
-class SimDome {
+class SimDome : public acquisition::LightDome {
  public:
   // `intensity` 1 gives irradiance pi at normal incidence at distance `radius_mm`.
   SimDome(std::vector<Eigen::Vector3d> positions_mm, double radius_mm, double intensity);
-  int size() const { return int(positions_.size()); }
+  int size() const override { return int(positions_.size()); }
+  std::string label(int led) const override { return "led" + std::to_string(led); }
   const Eigen::Vector3d& position(int led) const { return positions_.at(size_t(led)); }
   double radiant_intensity() const { return radiant_intensity_; }
-  void switch_on(int led);  // all others off; throws Error for an unknown LED
-  void all_off() { lit_ = -1; }
-  int lit() const { return lit_; }  // -1: all off
+  void switch_on(int led) override;  // all others off; throws Error for an unknown LED
+  void all_off() noexcept override { lit_ = -1; }
+  int lit() const override { return lit_; }  // -1: all off
+  long switches() const { return switches_; }  // switch_on calls, for tests
 
  private:
   std::vector<Eigen::Vector3d> positions_;
   double radiant_intensity_;
   int lit_ = -1;
+  long switches_ = 0;
 };
 
-class SimTurntable {
+class SimTurntable : public acquisition::Turntable {
  public:
-  void rotate_to(double deg) { angle_deg_ = deg; }
-  double angle_deg() const { return angle_deg_; }
+  void home() override { angle_deg_ = 0; }
+  void rotate_to(double deg) override { angle_deg_ = deg; }
+  double angle_deg() const override { return angle_deg_; }
   // Rig frame -> sample frame for the current angle (the sample turned by +angle about z).
   Eigen::Matrix3d rig_to_sample() const;
 

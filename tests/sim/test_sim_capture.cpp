@@ -18,7 +18,8 @@ TEST_CASE("sim capture: a complete session with ground truth for every frame", "
   test::TempDir dir("capture");
   const sim::SimConfig c = test::small_sim_config();
   const auto summary = sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
-  CHECK(summary.frames == 6);
+  CHECK(summary.captured == 6);
+  CHECK(summary.planned == 6);
   const Session s = read_session(dir.path / "s", {.check_files = true, .verify_checksums = true});
   const GroundTruth truth = read_ground_truth(dir.path / "s");
   REQUIRE(s.frames.size() == 6);

@@ -1,0 +1,222 @@
+#include "sim/sim_rig.hpp"
+
+#include <time.h>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "core/direction.hpp"
+#include "core/error.hpp"
+#include "core/parallel.hpp"
+#include "sim/random.hpp"
+#include "sim/sim_capture.hpp"
+
+namespace btfkit::sim {
+using Eigen::Vector3d;
+
+namespace {
+
+// Nominal pose of a camera at `dir` (rig frame), as the sample sees it after the turntable.
+CameraPose nominal_pose(const Vector3d& dir, double distance, const Eigen::Matrix3d& rig_to_sample) {
+  const Vector3d centre = rig_to_sample * (distance * dir);
+  // Image "up" towards the zenith, except looking straight down, where it is +y of the rig.
+  const Vector3d up = dir.z() > 0.9999 ? Vector3d(rig_to_sample * Vector3d::UnitY()) : Vector3d::UnitZ();
+  return CameraPose::look_at(centre, Vector3d::Zero(), up);
+}
+
+// The rig is never built exactly as drawn: the true pose differs from the nominal one.
+CameraPose jitter_pose(const CameraPose& nominal, double mm, double deg, std::uint64_t key) {
+  Vector3d axis(standard_normal(key + 1), standard_normal(key + 2), standard_normal(key + 3));
+  const double angle = deg_to_rad(deg) * standard_normal(key + 4);
+  CameraPose p = nominal;
+  if (axis.norm() > 0) p.R = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix() * p.R;
+  const Vector3d centre = nominal.centre() +
+      mm * Vector3d(standard_normal(key + 5), standard_normal(key + 6), standard_normal(key + 7));
+  p.t = -p.R * centre;
+  return p;
+}
+
+Eigen::Matrix3d rig_to_sample(double deg) {
+  return Eigen::AngleAxisd(-deg_to_rad(deg), Vector3d::UnitZ()).toRotationMatrix();
+}
+
+std::vector<Vector3d> led_positions(const SimConfig& c) {
+  std::vector<Vector3d> p;
+  for (const auto& d : c.dome.layout.directions()) p.push_back(c.dome.radius_mm * d);
+  return p;
+}
+
+void sleep_until(std::int64_t t_ns) {
+  const timespec ts{time_t(t_ns / 1'000'000'000), long(t_ns % 1'000'000'000)};
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) {
+  }
+}
+
+}  // namespace
+
+// --- camera --------------------------------------------------------------------------------------
+
+SimRigCamera::SimRigCamera(SimRig& rig, int index) : rig_(rig), index_(index), sensor_(rig.config().sensor) {}
+
+std::string SimRigCamera::id() const { return "cam" + std::to_string(index_); }
+int SimRigCamera::width() const { return rig_.config_.camera.width; }
+int SimRigCamera::height() const { return rig_.config_.camera.height; }
+
+acquisition::Frame SimRigCamera::fresh_frame(std::int64_t changed_at_ns) {
+  const long n = rig_.captures_++;
+  const SimFaults& f = rig_.faults_;
+  if (f.lost_device_at >= 0 && n >= f.lost_device_at) throw acquisition::CameraError("simulated camera " + id() + ": device lost");
+  if (n == f.timeout_at) throw acquisition::CameraError("simulated camera " + id() + ": no frame within the timeout");
+  const double rate = rig_.config_.camera.frame_rate_hz;
+  const std::int64_t period = rate > 0 ? std::int64_t(1e9 / rate) : 0;
+  // The frame offered first: exposed before the change (the fault), or the next one.
+  std::int64_t t = std::max(acquisition::monotonic_ns(), rig_.last_frame_ns_ + period);
+  if (n == f.stale_at) t = changed_at_ns - 1;
+  // The freshness rule, as the V4L2 camera applies it: exposure must start a frame period after
+  // the change; earlier frames are discarded (and a stale one would show the previous light).
+  while (t < changed_at_ns + period || t <= changed_at_ns) {
+    ++stale_discarded_;
+    t = std::max(changed_at_ns + period, t + std::max<std::int64_t>(period, 1));
+  }
+  if (period > 0) sleep_until(t + period);  // exposed for one period, then read out
+  rig_.last_frame_ns_ = t;
+  acquisition::Frame frame;
+  frame.image = rig_.render(index_, rig_.dome_.lit(), sensor_);
+  frame.t_monotonic_ns = t;
+  frame.sequence = std::uint32_t(n);
+  frame.exposure_us = sensor_.exposure_us;
+  frame.gain = sensor_.gain;
+  return frame;
+}
+
+// --- rig -----------------------------------------------------------------------------------------
+
+SimRig::SimRig(const SimConfig& config, SimFaults faults)
+    : config_((config.validate(), config)),
+      faults_(faults),
+      threads_(resolve_thread_count(config.threads)),
+      scene_(std::make_unique<Scene>(make_ring_board(config.board), make_material(config.material, make_ring_board(config.board).sample))),
+      dome_(led_positions(config), config.dome.radius_mm, config.dome.intensity),
+      renderer_(config.camera.model(), config.sensor, config.camera.supersampling, config.camera.blur_sigma_px, threads_) {
+  const std::vector<Vector3d> view_dirs = config_.views.directions();
+  for (int i = 0; i < int(view_dirs.size()); ++i) cameras_.push_back(std::make_unique<SimRigCamera>(*this, i));
+  header_.rig_name = config_.rig_name;
+  for (const auto& c : cameras_)
+    header_.cameras.push_back({c->id(), renderer_.model(), config_.sensor.bit_depth, config_.sensor.transfer, 3});
+  for (int i = 0; i < dome_.size(); ++i) header_.lights.push_back({i, dome_.label(i), dome_.position(i)});
+  for (double deg : config_.turntable_deg)
+    for (size_t d = 0; d < view_dirs.size(); ++d) {
+      SessionView v;
+      v.index = int(header_.views.size());
+      v.camera = cameras_[d]->id();
+      v.turntable_deg = deg;
+      v.pose = nominal_pose(view_dirs[d], config_.camera.distance_mm, rig_to_sample(deg));
+      true_poses_.push_back(jitter_pose(v.pose, config_.camera.pose_jitter_mm, config_.camera.pose_jitter_deg,
+                                        hash_combine(config_.seed, 0x7000 + std::uint64_t(v.index))));
+      header_.views.push_back(v);
+    }
+  header_.planned_frames = config_.frame_count();
+  nlohmann::json generator_config = config_;
+  generator_config.erase("threads");  // how fast, not what: a resume may use other threads
+  header_.generator = {{"program", "btfkit sim"}, {"config", generator_config}};
+}
+
+acquisition::CapturePlan SimRig::plan() const {
+  acquisition::CapturePlan p;
+  const int per_angle = int(cameras_.size());
+  for (double deg : config_.turntable_deg)
+    for (int c = 0; c < per_angle; ++c) p.views.push_back({c, deg});
+  p.lights = dome_.size();
+  p.exposures_us = {config_.sensor.exposure_us};
+  return p;
+}
+
+acquisition::CaptureDevices SimRig::devices() {
+  acquisition::CaptureDevices d;
+  for (auto& c : cameras_) d.cameras.push_back(c.get());
+  d.dome = &dome_;
+  d.turntable = &turntable_;
+  return d;
+}
+
+int SimRig::angle_index() const {
+  for (size_t a = 0; a < config_.turntable_deg.size(); ++a)
+    if (config_.turntable_deg[a] == turntable_.angle_deg()) return int(a);
+  throw Error("simulated turntable: at " + std::to_string(turntable_.angle_deg()) + " degrees, not an angle of the plan");
+}
+
+const ShadowMap& SimRig::shadows(int angle, int led) {
+  std::lock_guard lock(shadow_mutex_);
+  auto& slot = shadows_[{angle, led}];
+  if (!slot) {
+    const Vector3d pos = rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led);
+    slot = std::make_unique<ShadowMap>(scene_->shadow_map(pos, config_.shadow_spacing_mm, threads_));
+  }
+  return *slot;
+}
+
+Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
+  const int view = view_index(cam);
+  if (view != traced_view_) {
+    renderer_.set_pose(*scene_, true_poses_[size_t(view)]);
+    traced_view_ = view;
+  }
+  renderer_.sensor() = sensor;
+  std::optional<PointLight> light;
+  const long lights = dome_.size();
+  std::uint64_t key = std::uint64_t(view) * std::uint64_t(lights) + std::uint64_t(led);  // = the frame number
+  if (led >= 0) {
+    const int angle = angle_index();
+    light = PointLight{rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led), dome_.radiant_intensity(),
+                       &shadows(angle, led)};
+  } else {
+    key = 0xDA4C000000ull + std::uint64_t(view);  // dark frames: their own noise
+  }
+  return renderer_.capture(light, hash_combine(config_.seed, key));
+}
+
+TruthHeader SimRig::truth_header() const {
+  TruthHeader t;
+  t.texture = {scene_->board().sample, config_.truth_texels_per_mm};
+  t.camera = renderer_.model();
+  t.material = config_.material.name;
+  t.extra = {{"value_per_radiance", config_.sensor.value_per_radiance()}};
+  return t;
+}
+
+void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
+  const CameraPose& pose = true_poses_.at(size_t(r.view));
+  std::shared_ptr<SampleSet> texels;
+  {
+    std::lock_guard lock(truth_mutex_);
+    auto it = texels_.find(r.view);
+    if (it == texels_.end()) {
+      while (texels_.size() >= 2) texels_.erase(texels_.begin());  // views come in order
+      texels = std::make_shared<SampleSet>(texture_samples(*scene_, pose.centre(), truth_header().texture,
+                                                            config_.truth_supersampling, threads_));
+      texels_[r.view] = texels;
+    } else {
+      texels = it->second;
+    }
+  }
+  Image ideal;
+  if (r.light >= 0) {
+    int angle = 0;
+    while (config_.turntable_deg[size_t(angle)] != r.turntable_deg) ++angle;
+    ideal = texels->shade({r.light_pos_mm, dome_.radiant_intensity(), &shadows(angle, r.light)});
+    for (float& px : ideal.pixels) px = float(px * config_.sensor.value_per_radiance() * r.exposure_us / config_.sensor.exposure_us);
+  } else {
+    const TextureFrame tf = truth_header().texture;
+    ideal = Image(tf.width(), tf.height(), 3);
+  }
+  FrameTruth t;
+  t.frame = r.frame;
+  t.homography = plane_homography(renderer_.model(), pose);
+  t.pose = pose;
+  t.light_pos_mm = r.light_pos_mm;
+  t.light_dir = r.light_dir;
+  t.view_dir = pose.centre().normalized();
+  truth.write(t, ideal);
+}
+
+}  // namespace btfkit::sim
