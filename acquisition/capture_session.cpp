@@ -143,6 +143,7 @@ CaptureSummary run_capture(const CaptureDevices& devices, const SessionHeader& h
     s.writer = queue.finish();
   }
   progress.finish();
+  if (devices.dome) s.lit_at_end = devices.dome->lit();
   s.bytes = directory_bytes(dir);
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;

@@ -43,6 +43,7 @@ struct CaptureOptions {
 struct CaptureSummary {
   long planned = 0, already_present = 0, captured = 0, retaken = 0;
   bool stopped = false;  // a stop request ended the run early
+  int lit_at_end = -1;   // the dome's lit LED when the run returned (-1: all off, as it must be)
   double seconds = 0;
   std::uint64_t bytes = 0;  // the whole session directory at the end
   BackgroundWriterStats writer;

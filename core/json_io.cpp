@@ -47,6 +47,13 @@ void for_each_jsonl_record(const std::filesystem::path& path,
   }
 }
 
+void check_known_fields(const nlohmann::json& j, const std::vector<std::string>& known, const std::string& context) {
+  if (!j.is_object()) throw Error(context + ": must be a JSON object");
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::find(known.begin(), known.end(), it.key()) == known.end())
+      throw Error(context + ": unknown field '" + it.key() + "'");
+}
+
 nlohmann::json json_vec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
 nlohmann::json json_mat3(const Eigen::Matrix3d& m) {

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -26,6 +27,10 @@ T read_json_file_as(const std::filesystem::path& path) {
     throw FileError(path, e.what());
   }
 }
+
+// Throws Error "<context>: unknown field 'x'" for a key of object `j` not in `known` (usually a
+// typo), or if `j` is not an object.
+void check_known_fields(const nlohmann::json& j, const std::vector<std::string>& known, const std::string& context);
 
 // Parses one line of text (a journal record); throws Error with the parser's message.
 nlohmann::json parse_json_text(const std::string& text);

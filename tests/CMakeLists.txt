@@ -9,6 +9,7 @@ function(btfkit_test_suite name)
   add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp)
   target_link_libraries(test_${name} PRIVATE ${T_DEPS} Catch2::Catch2)
   target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_${name} PRIVATE BTFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Suites that run the btfkit command need it built first; the others build without it.
   if(T_RUNS_BINARY)
     target_compile_definitions(test_${name} PRIVATE BTFKIT_BINARY="$<TARGET_FILE:btfkit>")

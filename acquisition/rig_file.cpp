@@ -1,0 +1,172 @@
+#include "acquisition/rig_file.hpp"
+
+#include <fstream>
+#include <sstream>
+
+#include <Eigen/Geometry>
+
+#include "core/direction.hpp"
+#include "core/error.hpp"
+#include "core/json_io.hpp"
+
+namespace btfkit::acquisition {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+fs::path beside(const fs::path& rig, const std::string& file) {
+  const fs::path p(file);
+  return p.is_absolute() ? p : rig.parent_path() / p;
+}
+
+RigCamera read_camera(const json& j, const fs::path& rig, size_t i) {
+  const std::string ctx = "cameras[" + std::to_string(i) + "]";
+  check_known_fields(j, {"id", "v4l2", "model", "model_file", "theta_deg", "phi_deg", "distance_mm", "bit_depth"}, ctx);
+  RigCamera c;
+  c.id = json_field_or<std::string>(j, "id", "cam" + std::to_string(i), ctx);
+  c.v4l2 = json_field_or<json>(j, "v4l2", json::object(), ctx);
+  if (j.contains("model_file"))
+    c.model = read_json_file_as<CameraModel>(beside(rig, json_field<std::string>(j, "model_file", ctx)));
+  else
+    c.model = json_field<CameraModel>(j, "model", ctx);
+  c.theta_deg = json_field_or<double>(j, "theta_deg", 0.0, ctx);
+  c.phi_deg = json_field_or<double>(j, "phi_deg", 0.0, ctx);
+  c.distance_mm = json_field_or<double>(j, "distance_mm", 450.0, ctx);
+  c.bit_depth = json_field_or<int>(j, "bit_depth", 16, ctx);
+  if (c.bit_depth != 8 && c.bit_depth != 16) throw Error(ctx + ": bit_depth must be 8 or 16");
+  if (!(c.distance_mm > 0)) throw Error(ctx + ": distance_mm must be positive");
+  if (!(c.theta_deg >= 0 && c.theta_deg < 90)) throw Error(ctx + ": theta_deg must be in [0, 90)");
+  return c;
+}
+
+RigDome read_dome(const json& j, const fs::path& rig) {
+  check_known_fields(j, {"gpio", "leds_mm", "lp_file", "radius_mm"}, "dome");
+  RigDome d;
+  d.gpio = json_field_or<json>(j, "gpio", json::object(), "dome");
+  if (j.contains("lp_file")) {
+    d.leds_mm = read_lp_file(beside(rig, json_field<std::string>(j, "lp_file", "dome")), json_field<double>(j, "radius_mm", "dome"));
+  } else {
+    for (const auto& p : json_field<std::vector<std::array<double, 3>>>(j, "leds_mm", "dome")) d.leds_mm.emplace_back(p[0], p[1], p[2]);
+  }
+  if (d.leds_mm.empty()) throw Error("dome: no LEDs (give leds_mm or lp_file)");
+  for (const auto& p : d.leds_mm)
+    if (!(p.z() > 0)) throw Error("dome: every LED must be above the sample plane (z > 0 mm)");
+  return d;
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3d> read_lp_file(const fs::path& path, double radius_mm) {
+  if (!(radius_mm > 0)) throw FileError(path, "the dome radius (radius_mm) must be positive");
+  std::ifstream in(path);
+  if (!in) throw FileError(path, "cannot open the light-position file");
+  std::string line;
+  long count = -1, line_no = 0;
+  std::vector<Eigen::Vector3d> out;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::istringstream ss(line);
+    if (count < 0) {
+      if (!(ss >> count) || count < 1) throw FileError(path, "the first line must be the number of lights", line_no);
+      continue;
+    }
+    std::string name;
+    double x = 0, y = 0, z = 0;
+    if (!(ss >> name >> x >> y >> z)) throw FileError(path, "expected 'name x y z'", line_no);
+    const Eigen::Vector3d d(x, y, z);
+    if (std::abs(d.norm() - 1) > 1e-3 || !(z > 0))
+      throw FileError(path, "the direction is not a unit vector above the plane", line_no);
+    out.push_back(radius_mm * d.normalized());
+  }
+  if (count < 0) throw FileError(path, "empty light-position file");
+  if (long(out.size()) != count)
+    throw FileError(path, "says " + std::to_string(count) + " lights but lists " + std::to_string(out.size()));
+  return out;
+}
+
+RigFile read_rig_file(const fs::path& path) {
+  const json j = read_json_file(path);
+  RigFile r;
+  r.path = path;
+  try {
+    check_known_fields(j, {"name", "sim", "cameras", "dome", "turntable", "board_file", "plan"}, "rig");
+    r.name = json_field_or<std::string>(j, "name", path.stem().string(), "rig");
+    if (j.contains("plan")) {
+      const json& p = j["plan"];
+      check_known_fields(p, {"exposures_us", "dark_frames", "turntable_deg"}, "plan");
+      r.plan.exposures_us = json_field_or<std::vector<double>>(p, "exposures_us", {}, "plan");
+      r.plan.dark_frames = json_field_or<int>(p, "dark_frames", 0, "plan");
+      r.plan.turntable_deg = json_field_or<std::vector<double>>(p, "turntable_deg", {0.0}, "plan");
+      if (r.plan.dark_frames < 0) throw Error("plan: dark_frames must be >= 0");
+      for (double e : r.plan.exposures_us)
+        if (!(e > 0)) throw Error("plan: every exposure must be positive");
+    }
+    if (j.contains("sim")) {
+      for (const char* k : {"cameras", "dome", "turntable", "board_file"})
+        if (j.contains(k)) throw Error(std::string("a simulated rig ('sim') takes its '") + k + "' from the sim configuration");
+      if (j.contains("plan") && j["plan"].contains("turntable_deg"))
+        throw Error("plan: a simulated rig takes turntable_deg from the sim configuration");
+      r.sim = j["sim"];
+      return r;
+    }
+    const json cams = json_field<json>(j, "cameras", "rig");
+    if (!cams.is_array() || cams.empty()) throw Error("cameras: give at least one camera");
+    for (size_t i = 0; i < cams.size(); ++i) r.cameras.push_back(read_camera(cams[i], path, i));
+    for (size_t a = 0; a < r.cameras.size(); ++a)
+      for (size_t b = a + 1; b < r.cameras.size(); ++b)
+        if (r.cameras[a].id == r.cameras[b].id) throw Error("cameras: the id '" + r.cameras[a].id + "' is used twice");
+    r.dome = read_dome(json_field<json>(j, "dome", "rig"), path);
+    if (j.contains("turntable")) {
+      check_known_fields(j["turntable"], {"gpio"}, "turntable");
+      r.turntable = RigTurntable{json_field<json>(j["turntable"], "gpio", "turntable")};
+    }
+    r.board = load_board(beside(path, json_field<std::string>(j, "board_file", "rig")));
+    if (r.plan.exposures_us.empty()) throw Error("plan: a real rig needs exposures_us (the exposure bracket)");
+    for (double deg : r.plan.turntable_deg)
+      if (deg != 0 && !r.turntable) throw Error("plan: turntable_deg turns the sample but the rig has no turntable");
+  } catch (const FileError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw FileError(path, e.what());
+  }
+  return r;
+}
+
+SessionHeader real_rig_header(const RigFile& rig) {
+  SessionHeader h;
+  h.rig_name = rig.name;
+  for (const auto& c : rig.cameras) h.cameras.push_back({c.id, c.model, c.bit_depth, Transfer::Linear, 3});
+  for (size_t i = 0; i < rig.dome->leds_mm.size(); ++i)
+    h.lights.push_back({int(i), "led" + std::to_string(i), rig.dome->leds_mm[i]});
+  for (double deg : rig.plan.turntable_deg)
+    for (const auto& c : rig.cameras) {
+      SessionView v;
+      v.index = int(h.views.size());
+      v.camera = c.id;
+      v.turntable_deg = deg;
+      const Eigen::Matrix3d to_sample = Eigen::AngleAxisd(-deg_to_rad(deg), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      const Eigen::Vector3d dir = direction_from_spherical({deg_to_rad(c.theta_deg), deg_to_rad(c.phi_deg)});
+      const Eigen::Vector3d up = dir.z() > 0.9999 ? Eigen::Vector3d(to_sample * Eigen::Vector3d::UnitY()) : Eigen::Vector3d::UnitZ();
+      v.pose = CameraPose::look_at(to_sample * (c.distance_mm * dir), Eigen::Vector3d::Zero(), up);
+      h.views.push_back(v);
+    }
+  const CapturePlan plan = real_rig_plan(rig);
+  h.planned_frames = plan.frame_count();
+  h.generator = {{"program", "btfkit capture"},
+                 {"plan", {{"exposures_us", plan.exposures_us}, {"dark_frames", plan.dark_frames}, {"turntable_deg", rig.plan.turntable_deg}}}};
+  return h;
+}
+
+CapturePlan real_rig_plan(const RigFile& rig) {
+  CapturePlan p;
+  for (double deg : rig.plan.turntable_deg)
+    for (int c = 0; c < int(rig.cameras.size()); ++c) p.views.push_back({c, deg});
+  p.lights = int(rig.dome->leds_mm.size());
+  p.exposures_us = rig.plan.exposures_us;
+  p.dark_frames = rig.plan.dark_frames;
+  return p;
+}
+
+}  // namespace btfkit::acquisition

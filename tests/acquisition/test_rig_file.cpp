@@ -1,0 +1,59 @@
+#include <fstream>
+
+#include <catch2/catch.hpp>
+
+#include "acquisition/rig_file.hpp"
+#include "core/direction.hpp"
+#include "support/temp_dir.hpp"
+
+using namespace btfkit;
+using namespace btfkit::acquisition;
+using Catch::Matchers::Contains;
+
+namespace {
+const std::filesystem::path kRigs = std::filesystem::path(BTFKIT_SOURCE_DIR) / "examples" / "rigs";
+}
+
+TEST_CASE("rig files: the example simulated rig", "[acquisition][rig]") {
+  const RigFile r = read_rig_file(kRigs / "sim-rig.json");
+  REQUIRE(r.sim);
+  CHECK((*r.sim)["views"]["count"] == 12);
+  CHECK(r.plan.exposures_us == std::vector<double>{20000});
+  CHECK(r.cameras.empty());
+}
+
+TEST_CASE("rig files: the example real rig, its plan and its views", "[acquisition][rig]") {
+  const RigFile r = read_rig_file(kRigs / "uvc-gpio-dome.json");
+  REQUIRE(r.cameras.size() == 1);
+  CHECK(r.cameras[0].model.width == 1920);
+  REQUIRE(r.dome);
+  REQUIRE(r.dome->leds_mm.size() == 8);  // from dome8.lp, times the radius
+  CHECK(r.dome->leds_mm[1].x() == Approx(150).epsilon(1e-5));
+  CHECK(r.dome->leds_mm[1].z() == Approx(300 * std::cos(deg_to_rad(30))).epsilon(1e-5));
+  CHECK(r.turntable);
+  REQUIRE(r.board);
+  const CapturePlan p = real_rig_plan(r);
+  CHECK(p.views.size() == 4);  // 4 turntable angles x 1 camera
+  CHECK(p.frame_count() == 4 * 3 * (1 + 8));
+  const SessionHeader h = real_rig_header(r);
+  CHECK(h.planned_frames == p.frame_count());
+  REQUIRE(h.views.size() == 4);
+  // The camera at theta 30, phi 0; the sample turned by 90 degrees sees it at phi -90.
+  const Spherical v = spherical_from_direction(h.views[1].pose.centre().normalized());
+  CHECK(rad_to_deg(v.theta) == Approx(30).epsilon(1e-6));
+  CHECK(std::remainder(rad_to_deg(v.phi) + 90, 360) == Approx(0).margin(1e-6));
+}
+
+TEST_CASE("rig files: errors name the file and the field, .lp files are checked", "[acquisition][rig]") {
+  test::TempDir dir("rig");
+  std::ofstream(dir / "a.json") << R"({"sim": {}, "plan": {"exposure_us": [1]}})";
+  CHECK_THROWS_WITH(read_rig_file(dir / "a.json"), Contains("a.json") && Contains("plan: unknown field 'exposure_us'"));
+  std::ofstream(dir / "b.json") << R"({"sim": {}, "cameras": []})";
+  CHECK_THROWS_WITH(read_rig_file(dir / "b.json"), Contains("takes its 'cameras' from the sim configuration"));
+  std::ofstream(dir / "c.lp") << "3\nL0 0 0 1\nL1 0.6 0 0.8\n";
+  CHECK_THROWS_WITH(read_lp_file(dir / "c.lp", 300), Contains("says 3 lights but lists 2"));
+  std::ofstream(dir / "d.lp") << "1\nL0 0 0 2\n";
+  CHECK_THROWS_WITH(read_lp_file(dir / "d.lp", 300), Contains("d.lp:2:") && Contains("not a unit vector"));
+  std::ofstream(dir / "e.json") << R"({"cameras": [{"model_file": "nope.json"}], "dome": {"leds_mm": [[0, 0, 300]]}})";
+  CHECK_THROWS_WITH(read_rig_file(dir / "e.json"), Contains("nope.json"));
+}
