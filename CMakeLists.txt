@@ -31,7 +31,6 @@ find_package(Ceres REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
-pkg_check_modules(LIBV4L2 REQUIRED IMPORTED_TARGET libv4l2)
 
 # One static library per module; the include root is the repository root, so
 # code says #include "core/direction.hpp".
@@ -45,7 +44,8 @@ endfunction()
 
 btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
                         OpenSSL::Crypto PkgConfig::LIBZIP Threads::Threads)
-btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD PkgConfig::LIBV4L2 Threads::Threads)
+# The V4L2 camera uses the kernel's ioctls directly (linux/videodev2.h); see docs/camera-v4l2.md.
+btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD Threads::Threads)
 btfkit_module(model DEPS btfkit_core Eigen3::Eigen)
 btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres)
 btfkit_module(sim DEPS btfkit_acquisition btfkit_core apriltag::apriltag apriltag::apriltag-utils)

@@ -9,6 +9,9 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "btfkit 0.1.0");
   const btfkit::cli::Command commands[] = {btfkit::cli::add_sim_command(app),
+                                           btfkit::cli::add_capture_command(app),
+                                           btfkit::cli::add_devices_command(app),
+                                           btfkit::cli::add_dome_command(app),
                                            btfkit::cli::add_rectify_command(app),
                                            btfkit::cli::add_build_command(app),
                                            btfkit::cli::add_synth_command(app),

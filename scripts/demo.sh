@@ -8,7 +8,7 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 out=${BTFKIT_DEMO_DIR:-$root/demo}
 btfkit="$root/build/btfkit"
 rm -rf "$out/session" "$out/rectified" "$out/model.btfm" "$out/novel-session" "$out/novel-rectified"
-"$btfkit" sim --config "$root/examples/sim/demo.json" --out "$out/session"
+"$btfkit" capture --rig "$root/examples/rigs/sim-rig.json" --out "$out/session"
 "$btfkit" info "$out/session"
 "$btfkit" rectify "$out/session" --out "$out/rectified"
 "$btfkit" build "$out/rectified" --out "$out/model.btfm" --ranks 0,12,8

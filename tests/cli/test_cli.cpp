@@ -37,7 +37,7 @@ const char* kSmall = "--views 2 --lights 2 --width 200 --height 150 --supersampl
 
 TEST_CASE("every command has --help", "[cli]") {
   btfkit::test::TempDir dir("cli-help");
-  for (const char* cmd : {"", "sim", "rectify", "build", "synth", "eval", "info"}) {
+  for (const char* cmd : {"", "sim", "capture", "devices", "dome", "dome test", "dome off", "rectify", "build", "synth", "eval", "info"}) {
     const Result r = run(std::string(cmd) + " --help", dir.path);
     INFO(cmd);
     CHECK(r.code == 0);

@@ -1,0 +1,28 @@
+#pragma once
+// The devices of a real rig file, opened: V4L2 cameras, the GPIO dome, the stepper turntable.
+// Shared by `btfkit capture` and `btfkit dome`. The dome switches every line off as it opens.
+#include <memory>
+#include <vector>
+
+#include "acquisition/capture_session.hpp"
+#include "acquisition/gpio_dome.hpp"
+#include "acquisition/gpio_turntable.hpp"
+#include "acquisition/rig_file.hpp"
+#include "acquisition/v4l2_camera.hpp"
+
+namespace btfkit::cli {
+
+class RealRig {
+ public:
+  // `cameras`: false opens only the dome (and turntable), for `btfkit dome`.
+  explicit RealRig(const acquisition::RigFile& rig, bool cameras = true);
+  acquisition::CaptureDevices devices();
+  acquisition::GpioDome& dome() { return *dome_; }
+
+ private:
+  std::unique_ptr<acquisition::GpioDome> dome_;  // first: lights off before a camera is touched
+  std::unique_ptr<acquisition::GpioTurntable> turntable_;
+  std::vector<std::unique_ptr<acquisition::V4l2Camera>> cameras_;
+};
+
+}  // namespace btfkit::cli
