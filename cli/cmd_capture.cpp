@@ -37,6 +37,7 @@ Command add_capture_command(CLI::App& app) {
             if (rig.sim) {
               sim::SimConfig c;
               sim::update_from_json(c, *rig.sim);
+              if (!rig.sim->contains("rig_name")) c.rig_name = rig.name;  // the rig file names the rig
               sim::SimRunOptions run;
               run.resume = o->resume;
               run.exposures_us = rig.plan.exposures_us;

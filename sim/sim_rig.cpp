@@ -95,9 +95,10 @@ SimRig::SimRig(const SimConfig& config, SimFaults faults)
     : config_((config.validate(), config)),
       faults_(faults),
       threads_(resolve_thread_count(config.threads)),
-      scene_(std::make_unique<Scene>(make_ring_board(config.board), make_material(config.material, make_ring_board(config.board).sample))),
       dome_(led_positions(config), config.dome.radius_mm, config.dome.intensity),
       renderer_(config.camera.model(), config.sensor, config.camera.supersampling, config.camera.blur_sigma_px, threads_) {
+  const Board board = make_ring_board(config_.board);
+  scene_ = std::make_unique<Scene>(board, make_material(config_.material, board.sample));
   const std::vector<Vector3d> view_dirs = config_.views.directions();
   for (int i = 0; i < int(view_dirs.size()); ++i) cameras_.push_back(std::make_unique<SimRigCamera>(*this, i));
   header_.rig_name = config_.rig_name;
