@@ -108,10 +108,10 @@ CaptureSummary run_capture(const CaptureDevices& devices, const SessionHeader& h
         changed_at = monotonic_ns();
       }
       if (f.light != lit) {
-        if (f.light < 0)
-          devices.dome->all_off();
-        else
+        if (f.light >= 0)
           devices.dome->switch_on(f.light);
+        else if (devices.dome)  // a plan of dark frames only may run without a dome
+          devices.dome->all_off();
         lit = f.light;
         changed_at = monotonic_ns();
       }

@@ -2,6 +2,8 @@
 
 #include <time.h>
 
+#include <cmath>
+
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
@@ -173,6 +175,9 @@ Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
   } else {
     key = 0xDA4C000000ull + std::uint64_t(view);  // dark frames: their own noise
   }
+  // Frames of a bracket at other exposures get noise of their own (the configured exposure keeps
+  // the plain key, so single-exposure sessions are numbered as they always were).
+  if (sensor.exposure_us != config_.sensor.exposure_us) key = hash_combine(key, std::uint64_t(std::llround(sensor.exposure_us * 1000)));
   return renderer_.capture(light, hash_combine(config_.seed, key));
 }
 

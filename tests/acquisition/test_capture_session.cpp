@@ -175,3 +175,19 @@ TEST_CASE("capture session: a storage error stops the run, keeps what was stored
   CHECK_THROWS_WITH(run_capture({{&cam}, &dome, nullptr}, header_for(plan), tiny_board(), plan, dir / "s", o),
                     Contains("planned differently"));
 }
+
+TEST_CASE("capture session: dark frames only, on a rig without a dome", "[acquisition][capture]") {
+  test::TempDir dir("capture-dark");
+  RecordingDome unused;
+  ScriptedCamera cam(unused);
+  CapturePlan plan;
+  plan.views = {{0, 0}};
+  plan.lights = 0;
+  plan.dark_frames = 3;
+  CaptureOptions o;
+  o.progress.enabled = false;
+  const auto s = run_capture({{&cam}, nullptr, nullptr}, header_for(plan), tiny_board(), plan, dir / "s", o);
+  CHECK(s.captured == 3);
+  CHECK(s.lit_at_end == -1);
+  for (const auto& r : read_session(dir / "s").frames) CHECK(r.light == -1);
+}
