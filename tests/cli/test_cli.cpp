@@ -159,11 +159,25 @@ TEST_CASE("btfkit rectify: bad arguments and a bad board file are one-line error
   }
 }
 
+namespace {
+
+// A small simulated capture, rectified: made once and shared by the sections below (Catch runs
+// the test case again for each section).
+std::string rectified_capture() {
+  static btfkit::test::TempDir data("cli-model-data");
+  static const bool made =
+      run("sim --out " + (data.path / "s").string() + " --views 5 --lights 8 --width 640 --height 480 --supersampling 2 --texels-per-mm 1 -q",
+          data.path).code == 0 &&
+      run("rectify " + (data.path / "s").string() + " --out " + (data.path / "r").string() + " --texels-per-mm 1 -q", data.path).code == 0;
+  REQUIRE(made);
+  return (data.path / "r").string();
+}
+
+}  // namespace
+
 TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli][model]") {
   btfkit::test::TempDir dir("cli-model");
-  const std::string s = (dir.path / "s").string(), r = (dir.path / "r").string(), m = (dir.path / "m.btfm").string();
-  REQUIRE(run("sim --out " + s + " --views 5 --lights 8 --width 640 --height 480 --supersampling 2 --texels-per-mm 1 -q", dir.path).code == 0);
-  REQUIRE(run("rectify " + s + " --out " + r + " --texels-per-mm 1 -q", dir.path).code == 0);
+  const std::string r = rectified_capture(), m = (dir.path / "m.btfm").string();
   const Result b = run("build " + r + " --out " + m + " --ranks 0,5,4 --json", dir.path);
   REQUIRE(b.code == 0);
   const auto j = nlohmann::json::parse(b.out);
