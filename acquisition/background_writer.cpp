@@ -9,7 +9,17 @@ namespace btfkit::acquisition {
 BackgroundWriter::BackgroundWriter(SessionWriter& writer, const BackgroundWriterOptions& options, Hook before_store)
     : writer_(writer), options_(options), before_store_(std::move(before_store)) {
   if (options_.capacity < 1 || options_.threads < 1) throw Error("background writer: capacity and threads must be at least 1");
-  for (int i = 0; i < options_.threads; ++i) workers_.emplace_back([this] { work(); });
+  try {
+    for (int i = 0; i < options_.threads; ++i) workers_.emplace_back([this] { work(); });
+  } catch (...) {  // no thread for the next worker: stop the ones started, then report
+    {
+      std::lock_guard lock(mutex_);
+      closing_ = true;
+    }
+    ready_.notify_all();
+    for (auto& t : workers_) t.join();
+    throw;
+  }
 }
 
 BackgroundWriter::~BackgroundWriter() {

@@ -92,9 +92,10 @@ CaptureSummary run_capture(const CaptureDevices& devices, const SessionHeader& h
     int lit = -2;  // unknown
     std::vector<double> exposure(devices.cameras.size(), -1);
     std::int64_t changed_at = monotonic_ns();
+    auto stop_now = [&] { return o.stop_requested && o.stop_requested(); };
     for (const PlannedFrame& f : frames) {
       if (done.count(f.frame)) continue;
-      if (o.stop_requested && o.stop_requested()) {
+      if (stop_now()) {
         s.stopped = true;
         break;
       }
@@ -114,6 +115,12 @@ CaptureSummary run_capture(const CaptureDevices& devices, const SessionHeader& h
           devices.dome->all_off();
         lit = f.light;
         changed_at = monotonic_ns();
+        // A signal's all-off may have come while the LED was being switched on: off again.
+        if (stop_now()) {
+          if (devices.dome) devices.dome->all_off();
+          s.stopped = true;
+          break;
+        }
       }
       if (exposure[size_t(pv.camera)] != f.exposure_us) {
         camera.set_exposure_us(f.exposure_us);
@@ -130,6 +137,12 @@ CaptureSummary run_capture(const CaptureDevices& devices, const SessionHeader& h
           ++s.retaken;
           progress.note(std::string("retaking frame ") + std::to_string(f.frame) + ": " + e.what());
         }
+      }
+      // The handler switched the lights off during the exposure: this frame is not what its
+      // record would say. Not stored; --resume takes it again.
+      if (stop_now()) {
+        s.stopped = true;
+        break;
       }
       FrameRecord record = planned_record(header, f);
       record.exposure_us = frame.exposure_us > 0 ? frame.exposure_us : f.exposure_us;

@@ -35,6 +35,9 @@ RigCamera read_camera(const json& j, const fs::path& rig, size_t i) {
   c.distance_mm = json_field_or<double>(j, "distance_mm", 450.0, ctx);
   c.bit_depth = json_field_or<int>(j, "bit_depth", 16, ctx);
   if (c.bit_depth != 8 && c.bit_depth != 16) throw Error(ctx + ": bit_depth must be 8 or 16");
+  const std::string format = json_field_or<std::string>(c.v4l2, "pixel_format", "", ctx + ".v4l2");
+  for (const char* mono : {"GREY", "Y10", "Y12", "Y16"})
+    if (format == mono) c.channels = 1;
   if (!(c.distance_mm > 0)) throw Error(ctx + ": distance_mm must be positive");
   if (!(c.theta_deg >= 0 && c.theta_deg < 90)) throw Error(ctx + ": theta_deg must be in [0, 90)");
   return c;
@@ -115,8 +118,10 @@ RigFile read_rig_file(const fs::path& path) {
     if (!cams.is_array() || cams.empty()) throw Error("cameras: give at least one camera");
     for (size_t i = 0; i < cams.size(); ++i) r.cameras.push_back(read_camera(cams[i], path, i));
     for (size_t a = 0; a < r.cameras.size(); ++a)
-      for (size_t b = a + 1; b < r.cameras.size(); ++b)
+      for (size_t b = a + 1; b < r.cameras.size(); ++b) {
         if (r.cameras[a].id == r.cameras[b].id) throw Error("cameras: the id '" + r.cameras[a].id + "' is used twice");
+        if (r.cameras[a].bit_depth != r.cameras[b].bit_depth) throw Error("cameras: every camera must store the same bit_depth");
+      }
     r.dome = read_dome(json_field<json>(j, "dome", "rig"), path);
     if (j.contains("turntable")) {
       check_known_fields(j["turntable"], {"gpio"}, "turntable");
@@ -137,7 +142,7 @@ RigFile read_rig_file(const fs::path& path) {
 SessionHeader real_rig_header(const RigFile& rig) {
   SessionHeader h;
   h.rig_name = rig.name;
-  for (const auto& c : rig.cameras) h.cameras.push_back({c.id, c.model, c.bit_depth, Transfer::Linear, 3});
+  for (const auto& c : rig.cameras) h.cameras.push_back({c.id, c.model, c.bit_depth, Transfer::Linear, c.channels});
   for (size_t i = 0; i < rig.dome->leds_mm.size(); ++i)
     h.lights.push_back({int(i), "led" + std::to_string(i), rig.dome->leds_mm[i]});
   for (double deg : rig.plan.turntable_deg)

@@ -24,7 +24,8 @@ struct RigCamera {
   CameraModel model;                 // nominal intrinsics ("model": {...} or "model_file")
   double theta_deg = 0, phi_deg = 0;  // where the camera sits, seen from the sample centre
   double distance_mm = 450;
-  int bit_depth = 16;                // of the stored frames (8 or 16)
+  int bit_depth = 16;                // of the stored frames (8 or 16; the same for every camera)
+  int channels = 3;                  // 1 for the mono formats (GREY, Y10, Y12, Y16), else 3
 };
 
 struct RigDome {

@@ -615,8 +615,9 @@ Frame V4l2Camera::fresh_frame(std::int64_t changed_at_ns) {
   // The frame to return, converted, or nullopt to keep looking. The buffer is requeued either way.
   auto take = [&](const Dequeued& b) -> std::optional<Frame> {
     std::optional<Frame> result;
+    std::string bad;
     if (b.flags & V4L2_BUF_FLAG_ERROR) {
-      note_bad(b, "the driver flagged it corrupt (V4L2_BUF_FLAG_ERROR)");
+      bad = "the driver flagged it corrupt (V4L2_BUF_FLAG_ERROR)";
     } else if (b.timestamp_ns >= cutoff) {
       if (!first_fresh) first_fresh = b.sequence;
       if (std::uint32_t(b.sequence - *first_fresh) >= std::uint32_t(skip_frames_)) {
@@ -624,11 +625,12 @@ Frame V4l2Camera::fresh_frame(std::int64_t changed_at_ns) {
           result = make_frame(b);
           bad_in_a_row = 0;
         } catch (const Error& e) {
-          note_bad(b, e.what());
+          bad = e.what();
         }
       }
     }
-    requeue(b.index);
+    requeue(b.index);  // before note_bad may throw: the driver must get every buffer back
+    if (!bad.empty()) note_bad(b, bad);
     return result;
   };
 

@@ -50,7 +50,7 @@ Command add_capture_command(CLI::App& app) {
               co.resume = o->resume;
               co.progress = progress;
               co.stop_requested = acquisition::stop_requested;
-              co.writer.format.depth = PixelDepth::U16;
+              co.writer.format.depth = rig.cameras.front().bit_depth == 8 ? PixelDepth::U8 : PixelDepth::U16;
               co.writer.format.transfer = Transfer::Linear;
               s = acquisition::run_capture(real.devices(), acquisition::real_rig_header(rig), *rig.board,
                                            acquisition::real_rig_plan(rig), o->out, co);

@@ -4,16 +4,16 @@
 
 namespace btfkit::cli {
 
-RealRig::RealRig(const acquisition::RigFile& rig, bool cameras) {
+RealRig::RealRig(const acquisition::RigFile& rig, bool dome_only) {
   try {
     dome_ = std::make_unique<acquisition::GpioDome>(acquisition::system_gpio(), rig.dome->gpio.get<acquisition::GpioDomeOptions>());
+    if (dome_only) return;  // the lines are off: what `btfkit dome` needs first
     if (dome_->size() != int(rig.dome->leds_mm.size()))
       throw Error("dome: " + std::to_string(dome_->size()) + " GPIO LEDs (or groups) but " +
                   std::to_string(rig.dome->leds_mm.size()) + " LED positions");
     if (rig.turntable)
       turntable_ = std::make_unique<acquisition::GpioTurntable>(acquisition::system_gpio(),
                                                                 rig.turntable->gpio.get<acquisition::GpioTurntableOptions>());
-    if (!cameras) return;
     for (const auto& c : rig.cameras) {
       auto options = c.v4l2.get<acquisition::V4l2CameraOptions>();
       if (options.id.empty()) options.id = c.id;

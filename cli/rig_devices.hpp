@@ -14,8 +14,9 @@ namespace btfkit::cli {
 
 class RealRig {
  public:
-  // `cameras`: false opens only the dome (and turntable), for `btfkit dome`.
-  explicit RealRig(const acquisition::RigFile& rig, bool cameras = true);
+  // `dome_only`: open the dome alone, for `btfkit dome` (a missing camera or turntable line must
+  // not keep the LEDs from going off).
+  explicit RealRig(const acquisition::RigFile& rig, bool dome_only = false);
   acquisition::CaptureDevices devices();
   acquisition::GpioDome& dome() { return *dome_; }
 

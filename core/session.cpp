@@ -156,15 +156,21 @@ void from_json(const nlohmann::json& j, FrameRecord& r) {
 
 SessionWriter::SessionWriter(const fs::path& dir, SessionHeader header, const Board& board, SessionOpen mode)
     : dir_(dir), header_(std::move(header)) {
-  if (mode == SessionOpen::Resume) {
+  // Resuming where no session.json was written yet (killed while starting): start it. Nothing
+  // was recorded, since the journal is created after session.json.
+  if (mode == SessionOpen::Resume && fs::exists(dir_ / kSessionFile)) {
     const fs::path path = dir_ / kSessionFile;
-    if (!fs::exists(path)) throw FileError(dir_, "holds no capture session to resume");
     SessionHeader stored = read_json_file_as<SessionHeader>(path);
     header_.created_utc = stored.created_utc;
     // The same plan, or resuming would mix two captures: compare everything but the date.
     if (nlohmann::json(stored) != nlohmann::json(header_))
       throw FileError(path, "was planned differently (another rig file or plan?); resume with the same one, or start a new directory");
     drop_truncated_last_line(dir_ / kJournalFile);
+    // Temporary files of frames being written when the run was killed: never renamed, not needed.
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir_ / "frames", ec))
+      if (const std::string n = e.path().filename().string(); n.starts_with(".") && n.find(".tmp-") != std::string::npos)
+        fs::remove(e.path(), ec);
     journal_ = std::make_unique<JsonlAppender>(dir_ / kJournalFile);
     return;
   }

@@ -85,7 +85,8 @@ void from_json(const nlohmann::json& j, FrameRecord& r);
 enum class SessionOpen {
   Create,  // a new session: the directory must not hold one
   Resume,  // continue one: session.json must match the header given (the same plan), a
-           // truncated last journal line is cut off (its frame is taken again)
+           // truncated last journal line is cut off (its frame is taken again), temporary files
+           // of interrupted frame writes are removed; without a session.json yet, as Create
 };
 
 // Writes a new session, or continues one. Thread-safe: write_frame may be called from several threads at once (the
@@ -93,7 +94,7 @@ enum class SessionOpen {
 class SessionWriter {
  public:
   // Creates `dir` (which must not already hold a session), frames/, session.json and board.json.
-  // Resume: throws FileError if there is no session, or it was planned differently.
+  // Resume: throws FileError if the session there was planned differently.
   SessionWriter(const std::filesystem::path& dir, SessionHeader header, const Board& board,
                 SessionOpen mode = SessionOpen::Create);
   ~SessionWriter();

@@ -46,6 +46,11 @@ void truncate_texel_mode(TensorTextures& m, Index fixed, double budget, bool by_
   T.reshape({texels, rl * rv});
   const ModeBasis b = mode_basis_from_gram(mode_gram(T, 1));
   m.texel_singular_values = b.singular_values;
+  if (b.singular_values.empty() || !(b.singular_values[0] > 0)) {  // T = 0: one zero component
+    m.U_texel = MatrixXf::Identity(texels, 1);
+    m.basis = Tensor({1, rl, rv});
+    return;
+  }
   Index rank = choose_rank(b.singular_values, fixed, budget, by_error);
   // Directions without energy cannot be orthonormalised from M V and carry nothing: not kept.
   Index numerical = 0;

@@ -75,10 +75,11 @@ acquisition::Frame SimRigCamera::fresh_frame(std::int64_t changed_at_ns) {
   std::int64_t t = std::max(acquisition::monotonic_ns(), rig_.last_frame_ns_ + period);
   if (n == f.stale_at) t = changed_at_ns - 1;
   // The freshness rule, as the V4L2 camera applies it: exposure must start a frame period after
-  // the change; earlier frames are discarded (and a stale one would show the previous light).
-  while (t < changed_at_ns + period || t <= changed_at_ns) {
+  // the change; an earlier frame is discarded (a stale one would show the previous light).
+  const std::int64_t cutoff = changed_at_ns + std::max<std::int64_t>(period, 1);
+  if (t < cutoff) {
     ++stale_discarded_;
-    t = std::max(changed_at_ns + period, t + std::max<std::int64_t>(period, 1));
+    t = cutoff;
   }
   if (period > 0) sleep_until(t + period);  // exposed for one period, then read out
   rig_.last_frame_ns_ = t;
@@ -172,8 +173,9 @@ Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
     const int angle = angle_index();
     light = PointLight{rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led), dome_.radiant_intensity(),
                        &shadows(angle, led)};
-  } else {
-    key = 0xDA4C000000ull + std::uint64_t(view);  // dark frames: their own noise
+  } else {  // dark frames: noise of their own, each shot of a view's dark frames its own
+    if (view != dark_view_) dark_view_ = view, dark_shot_ = 0;
+    key = hash_combine(0xDA4C000000ull + std::uint64_t(view), std::uint64_t(dark_shot_++));
   }
   // Frames of a bracket at other exposures get noise of their own (the configured exposure keeps
   // the plain key, so single-exposure sessions are numbered as they always were).

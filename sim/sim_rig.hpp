@@ -91,6 +91,7 @@ class SimRig {
   SimCamera renderer_;
   int traced_view_ = -1;
   long captures_ = 0;
+  int dark_view_ = -1, dark_shot_ = 0;  // dark frames taken of the current view (noise keys)
   std::int64_t last_frame_ns_ = 0;
   std::mutex shadow_mutex_, truth_mutex_;
   std::map<std::pair<int, int>, std::unique_ptr<ShadowMap>> shadows_;

@@ -85,9 +85,8 @@ TEST_CASE("capture killed with SIGKILL at random points and resumed: every frame
   std::uniform_real_distribution<double> when(0.05, 0.95);
   int killed = 0;
   for (int round = 0; round < 5; ++round) {
-    std::vector<std::string> args = {"capture", "--rig", rig, "--out", s, "-q"};
-    if (fs::exists(dir / "s" / "session.json")) args.push_back("--resume");
-    const pid_t pid = spawn(args, dir.path);
+    // --resume every time, the first included: it starts a session that is not there yet.
+    const pid_t pid = spawn({"capture", "--rig", rig, "--out", s, "-q", "--resume"}, dir.path);
     std::this_thread::sleep_for(std::chrono::duration<double>(when(random) * full_s));
     killed += kill(pid, SIGKILL) == 0;
     const int code = wait_exit(pid);
@@ -115,9 +114,13 @@ TEST_CASE("capture, devices and dome: errors are one line and write nothing", "[
   CHECK_THAT(err, Contains("btfkit: error: ") && Contains("typo.json") && Contains("unknown field 'exposures'"));
   CHECK_FALSE(fs::exists(dir / "s"));
   std::ofstream(dir / "sim.json") << kRig;
-  std::tie(code, err) = run({"capture", "--rig", (dir / "sim.json").string(), "--out", (dir / "none").string(), "--resume"});
+  std::ofstream(dir / "other.json") << R"({"sim": {"camera": {"width": 320, "height": 240, "supersampling": 1},
+    "views": {"count": 1, "theta_max_deg": 30}, "lights": {"count": 2, "theta_max_deg": 40}, "truth": {"texels_per_mm": 1}}})";
+  std::tie(code, err) = run({"capture", "--rig", (dir / "other.json").string(), "--out", (dir / "o").string(), "--resume", "-q"});
+  CHECK(code == 0);  // --resume where nothing was started starts it
+  std::tie(code, err) = run({"capture", "--rig", (dir / "sim.json").string(), "--out", (dir / "o").string(), "--resume"});
   CHECK(code == 1);
-  CHECK_THAT(err, Contains("holds no capture session to resume"));
+  CHECK_THAT(err, Contains("was planned differently"));
   std::tie(code, err) = run({"dome", "off", "--rig", (dir / "sim.json").string()});
   CHECK(code == 1);
   CHECK_THAT(err, Contains("a simulated rig has no dome lines"));
