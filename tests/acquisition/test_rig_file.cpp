@@ -2,7 +2,10 @@
 
 #include <catch2/catch.hpp>
 
+#include "acquisition/gpio_dome.hpp"
+#include "acquisition/gpio_turntable.hpp"
 #include "acquisition/rig_file.hpp"
+#include "acquisition/v4l2_camera.hpp"
 #include "core/direction.hpp"
 #include "support/temp_dir.hpp"
 
@@ -56,4 +59,27 @@ TEST_CASE("rig files: errors name the file and the field, .lp files are checked"
   CHECK_THROWS_WITH(read_lp_file(dir / "d.lp", 300), Contains("d.lp:2:") && Contains("not a unit vector"));
   std::ofstream(dir / "e.json") << R"({"cameras": [{"model_file": "nope.json"}], "dome": {"leds_mm": [[0, 0, 300]]}})";
   CHECK_THROWS_WITH(read_rig_file(dir / "e.json"), Contains("nope.json"));
+}
+
+TEST_CASE("rig files: the device options of the example real rig parse as the drivers read them", "[acquisition][rig]") {
+  const RigFile r = read_rig_file(kRigs / "uvc-gpio-dome.json");
+  const auto cam = r.cameras[0].v4l2.get<V4l2CameraOptions>();
+  CHECK(cam.match_card == "HD USB Camera");
+  CHECK(cam.width == 1920);
+  CHECK(cam.pixel_format == "MJPG");
+  CHECK(cam.skip_frames == 1);
+  REQUIRE(cam.exposure_us);
+  CHECK(*cam.exposure_us == 20000);
+  CHECK(cam.transfer == Transfer::Auto);
+  CHECK(cam.buffer_count == 4);  // a default kept
+  const auto dome = r.dome->gpio.get<GpioDomeOptions>();
+  CHECK(dome.leds.size() == r.dome->leds_mm.size());
+  CHECK(dome.leds[1].label == "E30");
+  const auto table = r.turntable->gpio.get<GpioTurntableOptions>();
+  CHECK(table.steps_per_rev == 3200);
+  nlohmann::json bad = r.cameras[0].v4l2;
+  bad["exposure"] = 1;
+  CHECK_THROWS_WITH(bad.get<V4l2CameraOptions>(), Contains("v4l2: unknown field 'exposure'"));
+  bad = {{"transfer", "gamma"}};
+  CHECK_THROWS_WITH(bad.get<V4l2CameraOptions>(), Contains("transfer must be"));
 }
