@@ -4,9 +4,6 @@
 #include <optional>
 #include <set>
 
-#include <Eigen/Geometry>
-
-#include "core/direction.hpp"
 #include "core/error.hpp"
 
 namespace btfkit::acquisition {
@@ -52,10 +49,7 @@ FrameRecord planned_record(const SessionHeader& header, const PlannedFrame& f) {
   r.turntable_deg = view.turntable_deg;
   r.view_dir = view.pose.centre().normalized();
   if (f.light >= 0) {
-    // The sample turned by +angle about z: the rig's LED seen from the sample frame turns by -angle.
-    const Eigen::Matrix3d rig_to_sample =
-        Eigen::AngleAxisd(-deg_to_rad(view.turntable_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    r.light_pos_mm = rig_to_sample * header.lights.at(size_t(f.light)).position_mm;
+    r.light_pos_mm = turntable_rig_to_sample(view.turntable_deg) * header.lights.at(size_t(f.light)).position_mm;
     r.light_dir = r.light_pos_mm.normalized();
   } else {
     r.light_pos_mm = Eigen::Vector3d::Zero();

@@ -151,10 +151,8 @@ SessionHeader real_rig_header(const RigFile& rig) {
       v.index = int(h.views.size());
       v.camera = c.id;
       v.turntable_deg = deg;
-      const Eigen::Matrix3d to_sample = Eigen::AngleAxisd(-deg_to_rad(deg), Eigen::Vector3d::UnitZ()).toRotationMatrix();
       const Eigen::Vector3d dir = direction_from_spherical({deg_to_rad(c.theta_deg), deg_to_rad(c.phi_deg)});
-      const Eigen::Vector3d up = dir.z() > 0.9999 ? Eigen::Vector3d(to_sample * Eigen::Vector3d::UnitY()) : Eigen::Vector3d::UnitZ();
-      v.pose = CameraPose::look_at(to_sample * (c.distance_mm * dir), Eigen::Vector3d::Zero(), up);
+      v.pose = nominal_view_pose(dir, c.distance_mm, deg);
       h.views.push_back(v);
     }
   const CapturePlan plan = real_rig_plan(rig);

@@ -37,9 +37,11 @@ void from_json(const nlohmann::json& j, V4l2CameraOptions& o) {
   if (j.contains("exposure_us")) o.exposure_us = json_field<double>(j, "exposure_us", ctx);
   if (j.contains("gain")) o.gain = json_field<double>(j, "gain", ctx);
   o.gain_control_at_unity = json_field_or<double>(j, "gain_control_at_unity", o.gain_control_at_unity, ctx);
-  const std::string t = json_field_or<std::string>(j, "transfer", "auto", ctx);
-  if (t != "auto" && t != "srgb" && t != "linear") throw Error(ctx + ": transfer must be \"auto\", \"srgb\" or \"linear\"");
-  o.transfer = t == "srgb" ? Transfer::SRGB : t == "linear" ? Transfer::Linear : Transfer::Auto;
+  try {
+    o.transfer = parse_transfer(json_field_or<std::string>(j, "transfer", "auto", ctx));
+  } catch (const Error&) {
+    throw Error(ctx + ": transfer must be \"auto\", \"srgb\" or \"linear\"");
+  }
 }
 namespace {
 

@@ -11,13 +11,6 @@
 namespace btfkit::cli {
 namespace fs = std::filesystem;
 
-Transfer parse_transfer(const std::string& name) {
-  if (name == "auto") return Transfer::Auto;
-  if (name == "srgb") return Transfer::SRGB;
-  if (name == "linear") return Transfer::Linear;
-  throw Error("unknown transfer curve '" + name + "' (auto, srgb or linear)");
-}
-
 model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, std::string& kind) {
   std::vector<model::BtfImage> images;
   int lights = 0, views = 0;

@@ -13,9 +13,6 @@ struct BtfInputOptions {
   int threads = 0;
 };
 
-// "auto", "srgb" or "linear" (the --transfer option); throws Error otherwise.
-Transfer parse_transfer(const std::string& name);
-
 // `kind` receives "rectified set", "Bonn folder" or "Bonn zip". Throws with a clear message otherwise.
 model::BtfData load_btf_input(const std::filesystem::path& input, const BtfInputOptions& o, std::string& kind);
 

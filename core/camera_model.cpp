@@ -196,6 +196,16 @@ void CameraModel::validate() const {
   }
 }
 
+Eigen::Matrix3d turntable_rig_to_sample(double turntable_deg) {
+  return Eigen::AngleAxisd(-deg_to_rad(turntable_deg), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+CameraPose nominal_view_pose(const Eigen::Vector3d& dir, double distance_mm, double turntable_deg) {
+  const Eigen::Matrix3d to_sample = turntable_rig_to_sample(turntable_deg);
+  const Eigen::Vector3d up = dir.z() > 0.9999 ? Eigen::Vector3d(to_sample * Eigen::Vector3d::UnitY()) : Eigen::Vector3d::UnitZ();
+  return CameraPose::look_at(to_sample * (distance_mm * dir), Eigen::Vector3d::Zero(), up);
+}
+
 CameraPose CameraPose::look_at(const Eigen::Vector3d& centre, const Eigen::Vector3d& target,
                                const Eigen::Vector3d& up) {
   if (!centre.allFinite() || !target.allFinite()) {

@@ -55,6 +55,13 @@ struct CameraPose {
                             const Eigen::Vector3d& up);
 };
 
+// Rig frame -> sample frame when the turntable has turned the sample by +deg about z.
+Eigen::Matrix3d turntable_rig_to_sample(double turntable_deg);
+// The nominal pose, in the sample frame, of a camera `distance_mm` from the sample centre along
+// the rig-frame direction `dir`, looking at the centre, the sample turned by `turntable_deg`.
+// Image "up" is towards the zenith, except looking straight down, where it is +y of the rig.
+CameraPose nominal_view_pose(const Eigen::Vector3d& dir, double distance_mm, double turntable_deg);
+
 // JSON: {"width","height","fx","fy","cx","cy","distortion":{"k1","k2","k3","p1","p2"}} and
 // {"R": [[..],[..],[..]], "t": [..]}. from_json validates and throws btfkit::Error.
 void to_json(nlohmann::json& j, const CameraModel& c);

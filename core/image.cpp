@@ -193,6 +193,13 @@ void remove_quietly(const std::filesystem::path& path) {
 
 // --- transfer functions --------------------------------------------------------------------------
 
+Transfer parse_transfer(const std::string& name) {
+  if (name == "auto") return Transfer::Auto;
+  if (name == "srgb") return Transfer::SRGB;
+  if (name == "linear") return Transfer::Linear;
+  throw Error("unknown transfer curve '" + name + "' (auto, srgb or linear)");
+}
+
 // IEC 61966-2-1, evaluated in double. The standard's two pieces do not quite meet: the encoding
 // steps down by about 3e-8 at 0.0031308, far below one 16-bit code (1.5e-5).
 float srgb_to_linear(float v) {

@@ -66,6 +66,9 @@ Image decode_image(std::string_view bytes, const std::filesystem::path& name, co
 void save_image(const Image& image, const std::filesystem::path& path,
                 const ImageWriteOptions& options = {});
 
+// "auto", "srgb" or "linear" (option and JSON spelling); throws Error naming the choices.
+Transfer parse_transfer(const std::string& name);
+
 // The sRGB transfer functions, exact piecewise form.
 float srgb_to_linear(float v);
 float linear_to_srgb(float v);

@@ -1,7 +1,5 @@
 #include "sim/sim_devices.hpp"
 
-#include <Eigen/Geometry>
-
 #include "core/direction.hpp"
 #include "core/error.hpp"
 
@@ -40,7 +38,7 @@ void SimDome::switch_on(int led) {
 }
 
 Eigen::Matrix3d SimTurntable::rig_to_sample() const {
-  return Eigen::AngleAxisd(-deg_to_rad(angle_deg_), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return turntable_rig_to_sample(angle_deg_);
 }
 
 }  // namespace btfkit::sim

@@ -18,14 +18,6 @@ using Eigen::Vector3d;
 
 namespace {
 
-// Nominal pose of a camera at `dir` (rig frame), as the sample sees it after the turntable.
-CameraPose nominal_pose(const Vector3d& dir, double distance, const Eigen::Matrix3d& rig_to_sample) {
-  const Vector3d centre = rig_to_sample * (distance * dir);
-  // Image "up" towards the zenith, except looking straight down, where it is +y of the rig.
-  const Vector3d up = dir.z() > 0.9999 ? Vector3d(rig_to_sample * Vector3d::UnitY()) : Vector3d::UnitZ();
-  return CameraPose::look_at(centre, Vector3d::Zero(), up);
-}
-
 // The rig is never built exactly as drawn: the true pose differs from the nominal one.
 CameraPose jitter_pose(const CameraPose& nominal, double mm, double deg, std::uint64_t key) {
   Vector3d axis(standard_normal(key + 1), standard_normal(key + 2), standard_normal(key + 3));
@@ -36,10 +28,6 @@ CameraPose jitter_pose(const CameraPose& nominal, double mm, double deg, std::ui
       mm * Vector3d(standard_normal(key + 5), standard_normal(key + 6), standard_normal(key + 7));
   p.t = -p.R * centre;
   return p;
-}
-
-Eigen::Matrix3d rig_to_sample(double deg) {
-  return Eigen::AngleAxisd(-deg_to_rad(deg), Vector3d::UnitZ()).toRotationMatrix();
 }
 
 std::vector<Vector3d> led_positions(const SimConfig& c) {
@@ -114,7 +102,7 @@ SimRig::SimRig(const SimConfig& config, SimFaults faults)
       v.index = int(header_.views.size());
       v.camera = cameras_[d]->id();
       v.turntable_deg = deg;
-      v.pose = nominal_pose(view_dirs[d], config_.camera.distance_mm, rig_to_sample(deg));
+      v.pose = nominal_view_pose(view_dirs[d], config_.camera.distance_mm, deg);
       true_poses_.push_back(jitter_pose(v.pose, config_.camera.pose_jitter_mm, config_.camera.pose_jitter_deg,
                                         hash_combine(config_.seed, 0x7000 + std::uint64_t(v.index))));
       header_.views.push_back(v);
@@ -143,17 +131,17 @@ acquisition::CaptureDevices SimRig::devices() {
   return d;
 }
 
-int SimRig::angle_index() const {
+int SimRig::angle_index(double deg) const {
   for (size_t a = 0; a < config_.turntable_deg.size(); ++a)
-    if (config_.turntable_deg[a] == turntable_.angle_deg()) return int(a);
-  throw Error("simulated turntable: at " + std::to_string(turntable_.angle_deg()) + " degrees, not an angle of the plan");
+    if (config_.turntable_deg[a] == deg) return int(a);
+  throw Error("simulated turntable: at " + std::to_string(deg) + " degrees, not an angle of the plan");
 }
 
 const ShadowMap& SimRig::shadows(int angle, int led) {
   std::lock_guard lock(shadow_mutex_);
   auto& slot = shadows_[{angle, led}];
   if (!slot) {
-    const Vector3d pos = rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led);
+    const Vector3d pos = turntable_rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led);
     slot = std::make_unique<ShadowMap>(scene_->shadow_map(pos, config_.shadow_spacing_mm, threads_));
   }
   return *slot;
@@ -170,8 +158,8 @@ Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
   const long lights = dome_.size();
   std::uint64_t key = std::uint64_t(view) * std::uint64_t(lights) + std::uint64_t(led);  // = the frame number
   if (led >= 0) {
-    const int angle = angle_index();
-    light = PointLight{rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led), dome_.radiant_intensity(),
+    const int angle = angle_index(turntable_.angle_deg());
+    light = PointLight{turntable_rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led), dome_.radiant_intensity(),
                        &shadows(angle, led)};
   } else {  // dark frames: noise of their own, each shot of a view's dark frames its own
     if (view != dark_view_) dark_view_ = view, dark_shot_ = 0;
@@ -209,9 +197,7 @@ void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
   }
   Image ideal;
   if (r.light >= 0) {
-    int angle = 0;
-    while (config_.turntable_deg[size_t(angle)] != r.turntable_deg) ++angle;
-    ideal = texels->shade({r.light_pos_mm, dome_.radiant_intensity(), &shadows(angle, r.light)});
+    ideal = texels->shade({r.light_pos_mm, dome_.radiant_intensity(), &shadows(angle_index(r.turntable_deg), r.light)});
     for (float& px : ideal.pixels) px = float(px * config_.sensor.value_per_radiance() * r.exposure_us / config_.sensor.exposure_us);
   } else {
     const TextureFrame tf = truth_header().texture;

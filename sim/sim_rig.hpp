@@ -75,8 +75,8 @@ class SimRig {
   friend class SimRigCamera;
   // One frame of camera `cam` at the current turntable angle, with `led` lit (-1: dark).
   Image render(int cam, int led, const SensorConfig& sensor);
-  int angle_index() const;  // of the turntable's current angle in the config
-  int view_index(int cam) const { return angle_index() * int(cameras_.size()) + cam; }
+  int angle_index(double deg) const;  // of a turntable angle in the config
+  int view_index(int cam) const { return angle_index(turntable_.angle_deg()) * int(cameras_.size()) + cam; }
   const ShadowMap& shadows(int angle, int led);
 
   SimConfig config_;

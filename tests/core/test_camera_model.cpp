@@ -9,6 +9,7 @@
 #include <Eigen/LU>
 #include <nlohmann/json.hpp>
 
+#include "core/direction.hpp"
 #include "core/error.hpp"
 
 using Catch::Contains;
@@ -336,4 +337,22 @@ TEST_CASE("pose JSON", "[camera][json]") {
   REQUIRE_THROWS_WITH(bad.get<btfkit::CameraPose>(), Contains("rotation"));
   bad["R"] = {{2, 0, 0}, {0, 1, 0}, {0, 0, 1}};  // not orthonormal
   REQUIRE_THROWS_WITH(bad.get<btfkit::CameraPose>(), Contains("rotation"));
+}
+
+TEST_CASE("rig geometry: the turntable turns the sample, the nominal pose looks at its centre", "[core][camera]") {
+  using namespace btfkit;
+  // The sample turned by +90 degrees: the rig's +x is the sample's -y.
+  const Eigen::Vector3d x = turntable_rig_to_sample(90) * Eigen::Vector3d::UnitX();
+  CHECK((x - Eigen::Vector3d(0, -1, 0)).norm() < 1e-12);
+  const Eigen::Vector3d dir = direction_from_spherical({deg_to_rad(30), 0});
+  const CameraPose p = nominal_view_pose(dir, 450, 90);
+  const Spherical s = spherical_from_direction(p.centre().normalized());
+  CHECK(p.centre().norm() == Approx(450));
+  CHECK(rad_to_deg(s.theta) == Approx(30));
+  CHECK(std::remainder(rad_to_deg(s.phi) + 90, 360) == Approx(0).margin(1e-9));
+  // The optical axis (camera +z) points from the centre to the sample centre.
+  const Eigen::Vector3d axis = p.R.transpose() * Eigen::Vector3d::UnitZ();
+  CHECK((axis + p.centre().normalized()).norm() < 1e-9);
+  // Straight down works too (the "up" hint switches to the rig's +y).
+  CHECK(nominal_view_pose(Eigen::Vector3d::UnitZ(), 300, 0).centre().z() == Approx(300));
 }
