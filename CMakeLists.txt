@@ -28,6 +28,7 @@ find_package(OpenSSL REQUIRED)
 find_package(apriltag REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
@@ -48,11 +49,13 @@ btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nl
 btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD Threads::Threads)
 btfkit_module(model DEPS btfkit_core Eigen3::Eigen)
 btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres)
+# OpenCV: the chessboard detector and calibrateCamera, the independent answer beside btfkit's.
+btfkit_module(calibration DEPS btfkit_rectify btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
 btfkit_module(sim DEPS btfkit_acquisition btfkit_core apriltag::apriltag apriltag::apriltag-utils)
 
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(btfkit ${cli_sources})
-target_link_libraries(btfkit PRIVATE btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
+target_link_libraries(btfkit PRIVATE btfkit_calibration btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
 
 if(BTFKIT_BUILD_TESTS)
   enable_testing()

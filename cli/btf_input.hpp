@@ -5,15 +5,22 @@
 #include <string>
 
 #include "model/btf_data.hpp"
+#include "rectify/view_directions.hpp"
 
 namespace btfkit::cli {
 
 struct BtfInputOptions {
   Transfer transfer = Transfer::Auto;  // Bonn images: sRGB for 8-bit files (their JPEGs are)
   int threads = 0;
+  // Rectified sets: each view's direction from the measured poses (the mean over its images) or
+  // the session's nominal one (rectify/view_directions.hpp). Bonn data has only its file names'.
+  rectify::DirectionSource directions = rectify::DirectionSource::Measured;
 };
 
 // `kind` receives "rectified set", "Bonn folder" or "Bonn zip". Throws with a clear message otherwise.
-model::BtfData load_btf_input(const std::filesystem::path& input, const BtfInputOptions& o, std::string& kind);
+// `view_directions`, if given, receives how a rectified set's view directions were found (left
+// empty, with no views, for Bonn data).
+model::BtfData load_btf_input(const std::filesystem::path& input, const BtfInputOptions& o, std::string& kind,
+                              rectify::ModelViewDirections* view_directions = nullptr);
 
 }  // namespace btfkit::cli

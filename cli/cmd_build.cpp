@@ -1,4 +1,5 @@
 // btfkit build: the TensorTextures model of a rectified set or a Bonn BTF folder.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -10,13 +11,49 @@
 #include "cli/commands.hpp"
 #include "cli/format.hpp"
 #include "core/error.hpp"
+#include "core/json_io.hpp"
 #include "model/model_file.hpp"
 
 namespace btfkit::cli {
+namespace {
+
+nlohmann::json view_directions_json(const rectify::ModelViewDirections& d) {
+  nlohmann::json views = nlohmann::json::array();
+  for (const auto& v : d.views) {
+    if (v.dir.isZero()) continue;
+    views.push_back({{"view", v.view}, {"dir", json_vec3(v.dir)}, {"images", v.images}, {"measured", v.measured},
+                     {"spread_deg", v.spread_deg}, {"from_nominal_deg", v.from_nominal_deg}, {"nominal", v.fell_back}});
+  }
+  return {{"source", rectify::direction_source_name(d.source)}, {"images", d.images},
+          {"without_pose", d.without_pose}, {"views_nominal", d.views_fell_back},
+          {"max_spread_deg", d.max_spread_deg}, {"views", views}};
+}
+
+void print_view_directions(const rectify::ModelViewDirections& d) {
+  double max_from_nominal = 0;
+  int worst_view = -1;
+  for (const auto& v : d.views)
+    if (v.measured && v.spread_deg == d.max_spread_deg) worst_view = v.view;
+  for (const auto& v : d.views) max_from_nominal = std::max(max_from_nominal, v.from_nominal_deg);
+  if (d.source == rectify::DirectionSource::Nominal) {
+    std::printf("  views      nominal directions (the session's)");
+  } else {
+    std::printf("  views      measured directions: per view, the mean over its images");
+    if (worst_view >= 0) std::printf("; spread max %.4f deg (view %d)", d.max_spread_deg, worst_view);
+  }
+  if (d.images > d.without_pose) std::printf("; measured vs nominal up to %.3f deg", max_from_nominal);
+  std::printf("\n");
+  if (d.source == rectify::DirectionSource::Measured && d.without_pose > 0)
+    std::printf("  note       %ld of %ld images have no measured pose (rectified without a camera model); "
+                "%ld view(s) use their nominal direction\n",
+                d.without_pose, d.images, d.views_fell_back);
+}
+
+}  // namespace
 
 Command add_build_command(CLI::App& app) {
   struct Options {
-    std::string input, out, ranks, method = "sthosvd", transfer = "auto";
+    std::string input, out, ranks, method = "sthosvd", transfer = "auto", directions = "measured";
     double target_error = 0;
     int threads = 0;
     bool json = false, truncate_texels = false;
@@ -32,6 +69,10 @@ Command add_build_command(CLI::App& app) {
   sub->add_option("--method", o->method, "hosvd, sthosvd (default) or hooi")->check(CLI::IsMember({"hosvd", "sthosvd", "hooi"}));
   sub->add_option("--transfer", o->transfer, "Bonn images' transfer curve: auto (sRGB for 8-bit), srgb, linear")
       ->check(CLI::IsMember({"auto", "srgb", "linear"}));
+  sub->add_option("--directions", o->directions,
+                  "Rectified sets: view directions measured (default; per view, the mean of its photos' measured "
+                  "directions) or nominal (the session's)")
+      ->check(CLI::IsMember({"measured", "nominal"}));
   sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
   return {sub, [o] {
@@ -63,8 +104,10 @@ Command add_build_command(CLI::App& app) {
             BtfInputOptions in;
             in.threads = o->threads;
             in.transfer = parse_transfer(o->transfer);
+            in.directions = rectify::parse_direction_source(o->directions);
             std::string kind;
-            const model::BtfData data = load_btf_input(o->input, in, kind);
+            rectify::ModelViewDirections dirs;
+            const model::BtfData data = load_btf_input(o->input, in, kind, &dirs);
             const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             model::Model m;
             m.tt = model::decompose(data.D, d);
@@ -76,6 +119,7 @@ Command add_build_command(CLI::App& app) {
             const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             m.metadata = {{"source", o->input}, {"source_kind", kind}, {"method", o->method},
                           {"transfer", o->transfer}, {"filled_values", data.filled_values}, {"missing_images", data.missing_images}};
+            if (!dirs.views.empty()) m.metadata["view_directions"] = o->directions;
             model::save_model(o->out, m);
             const auto& t = m.tt;
             const std::uint64_t storage = std::uint64_t(t.storage_floats()) * 4;
@@ -92,6 +136,7 @@ Command add_build_command(CLI::App& app) {
                                   {"relative_error", t.relative_error}, {"hooi_errors", t.hooi_errors},
                                   {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
                                   {"seconds", {{"load", load_s}, {"total", total_s}}}};
+              if (!dirs.views.empty()) j["view_directions"] = view_directions_json(dirs);
               std::printf("%s\n", j.dump(2).c_str());
               return 0;
             }
@@ -113,6 +158,7 @@ Command add_build_command(CLI::App& app) {
             print_sv("illum", t.illum_singular_values);
             print_sv("view", t.view_singular_values);
             if (t.texels_truncated()) print_sv("texel", t.texel_singular_values);
+            if (!dirs.views.empty()) print_view_directions(dirs);
             std::printf("  storage    %s (%.1f%% of the data)\n", format_bytes(storage).c_str(), 100.0 * double(storage) / double(data_bytes));
             std::printf("  error      %.5f relative (RMS over the input)\n", t.relative_error);
             std::printf("  time       %s (load %s)\n", format_duration(total_s).c_str(), format_duration(load_s).c_str());

@@ -126,7 +126,7 @@ nlohmann::json novel_directions(const model::Model& m, const model::BtfData& n, 
 
 Command add_eval_command(CLI::App& app) {
   struct Options {
-    std::string model, input, novel;
+    std::string model, input, novel, directions = "measured";
     int holdout = 4, threads = 0;
     bool json = false, per_image = false;
   };
@@ -140,6 +140,10 @@ Command add_eval_command(CLI::App& app) {
                   "A second capture of the material at other directions (rectified set or Bonn folder/zip): "
                   "predict each of its images from the model")
       ->check(CLI::ExistingPath);
+  sub->add_option("--directions", o->directions,
+                  "Rectified sets (INPUT and --novel): view directions measured (default; per view, the mean of its "
+                  "photos' measured directions) or nominal (the session's)")
+      ->check(CLI::IsMember({"measured", "nominal"}));
   sub->add_flag("--per-image", o->per_image, "Print every image's row, not only the summary");
   sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_flag("--json", o->json, "Machine-readable results on stdout");
@@ -150,6 +154,7 @@ Command add_eval_command(CLI::App& app) {
             in.threads = o->threads;
             // Bonn images are decoded as the model was built from them.
             in.transfer = parse_transfer(m.metadata.value("transfer", "auto"));
+            in.directions = rectify::parse_direction_source(o->directions);
             const model::BtfData data = load_btf_input(o->input, in, kind);
             const model::Tensor& D = data.D;
             if (D.dim(0) != m.tt.texels() || D.dim(1) != m.tt.U_illum.rows() || D.dim(2) != m.tt.U_view.rows())
@@ -190,7 +195,7 @@ Command add_eval_command(CLI::App& app) {
               novel = novel_directions(m, load_btf_input(o->novel, in, novel_kind), o->novel);
             }
             if (o->json) {
-              nlohmann::json j = {{"model", o->model}, {"input", o->input}, {"images", images},
+              nlohmann::json j = {{"model", o->model}, {"input", o->input}, {"images", images}, {"directions", o->directions},
                                   {"tensortextures", {{"rmse", rmse_tt}, {"psnr_db", psnr(rmse_tt)}, {"storage_floats", storage}}},
                                   {"pca", {{"rmse", rmse_pca}, {"psnr_db", psnr(rmse_pca)}, {"components", k},
                                            {"storage_floats", k * (D.dim(0) + images)}}},
@@ -203,6 +208,7 @@ Command add_eval_command(CLI::App& app) {
             }
             std::printf("btfkit eval: %s on %s (%ld images; RMSE in frame units, PSNR against full scale 1)\n",
                         o->model.c_str(), o->input.c_str(), long(images));
+            if (!o->novel.empty()) std::printf("  view directions of --novel: %s\n", o->directions.c_str());
             if (o->per_image) {
               std::printf("  %-6s %-6s %-14s %-14s\n", "light", "view", "TT RMSE", "PCA RMSE");
               for (const auto& r : rows)

@@ -93,10 +93,15 @@ int session_info(const fs::path& dir, bool verify, bool as_json) {
 
 int rectified_info(const fs::path& dir, bool as_json) {
   const rectify::RectifiedSet set = rectify::read_rectified_set(dir, true);
-  long accepted = 0;
-  std::vector<double> rms;
+  long accepted = 0, measured = 0;
+  std::vector<double> rms, deviation;
   for (const auto& r : set.records)
-    if (r.accepted) ++accepted, rms.push_back(r.quality.rms_px);
+    if (r.accepted) {
+      ++accepted, rms.push_back(r.quality.rms_px);
+      measured += r.pose.has_value();
+      if (const auto d = r.view_deviation_deg()) deviation.push_back(*d);
+    }
+  std::sort(deviation.begin(), deviation.end());
   std::sort(rms.begin(), rms.end());
   const double median_rms = rms.empty() ? NAN : rms[rms.size() / 2];
   const TextureFrame& t = set.header.texture;
@@ -106,7 +111,10 @@ int rectified_info(const fs::path& dir, bool as_json) {
                         {"images", set.records.size()}, {"accepted", accepted},
                         {"rejected", long(set.records.size()) - accepted},
                         {"texture_width", t.width()},  {"texture_height", t.height()},
-                        {"texels_per_mm", t.texels_per_mm}, {"corner_rms_median_px", median_rms}};
+                        {"texels_per_mm", t.texels_per_mm}, {"corner_rms_median_px", median_rms},
+                        {"cameras", set.header.cameras.size()}, {"camera_source", set.header.camera_source},
+                        {"measured_view_dirs", measured},
+                        {"view_deviation_max_deg", deviation.empty() ? NAN : deviation.back()}};
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
@@ -114,9 +122,27 @@ int rectified_info(const fs::path& dir, bool as_json) {
   std::printf("  source     %s (%s)\n", set.header.source.c_str(), set.header.source_kind.c_str());
   std::printf("  texture    %dx%d at %.2f texels/mm over %.1f x %.1f mm, %s\n", t.width(), t.height(),
               t.texels_per_mm, t.rect.width(), t.rect.height(), set.header.texture_format.c_str());
-  std::printf("  camera     %s\n", set.header.camera ? "model given (distortion honoured)" : "none (no distortion)");
+  const auto& cams = set.header.cameras;
+  if (cams.empty()) {
+    std::printf("  cameras    none (no distortion, no pose measured)\n");
+  } else {
+    std::string ids;
+    for (const auto& [id, model] : cams) ids += (ids.empty() ? "" : ", ") + id;
+    std::printf("  cameras    %zu (%s): %s\n", cams.size(), ids.c_str(),
+                set.header.camera_source == "session" ? "each its own model, from the session"
+                : set.header.camera_source == "file"  ? "one model for all, from a --camera file"
+                                                      : "one model for all");
+  }
   std::printf("  images     %zu: %ld accepted, %ld rejected; corner RMS median %.4f px\n", set.records.size(),
               accepted, long(set.records.size()) - accepted, median_rms);
+  if (measured > 0) {
+    std::printf("  view dirs  measured for %ld of %ld accepted", measured, accepted);
+    if (!deviation.empty())
+      std::printf("; from nominal median %.3f deg, max %.3f deg", deviation[deviation.size() / 2], deviation.back());
+    std::printf("\n");
+  } else {
+    std::printf("  view dirs  nominal only (no pose measured)\n");
+  }
   return 0;
 }
 

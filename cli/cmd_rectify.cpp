@@ -28,22 +28,29 @@ json options_json(const rectify::RectifyOptions& o) {
           {"sharpening", o.detector.sharpening}, {"max_hamming", o.detector.max_hamming},
           {"min_decision_margin", o.detector.min_decision_margin},
           {"refine_corners", o.refine_corners}, {"refine_homography", o.refine_homography},
+          {"measure_pose", o.measure_pose},
           {"huber_sigmas", o.refine.huber_sigmas}, {"outlier_threshold_px", o.outlier_threshold_px},
           {"min_tags", o.min_tags}, {"max_rms_px", o.max_rms_px},
           {"min_inside_fraction", o.min_inside_fraction}, {"saturation", o.warp.saturation}};
 }
 
-void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t board_tags, bool truth) {
-  std::vector<double> rms, rms_dlt, h_err, c_err, psnr, used;
+double max_of(const std::vector<double>& v) { return v.empty() ? NAN : *std::max_element(v.begin(), v.end()); }
+
+void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t board_tags, bool truth,
+                   double max_deviation_deg) {
+  std::vector<double> rms, rms_dlt, h_err, c_err, psnr, used, deviation, v_err, v_err_nominal;
   for (const auto& r : s.records) {
     if (!r.accepted) continue;
     rms.push_back(r.quality.rms_px);
     rms_dlt.push_back(r.quality.rms_dlt_px);
     used.push_back(r.quality.tags_used);
+    if (const auto d = r.view_deviation_deg()) deviation.push_back(*d);
     if (r.truth.is_object()) {
       h_err.push_back(r.truth.value("homography_error_px", NAN));
       c_err.push_back(r.truth.value("corner_error_median_px", NAN));
       if (r.truth.contains("texture_psnr_db")) psnr.push_back(r.truth["texture_psnr_db"]);
+      if (r.truth.contains("view_dir_error_deg")) v_err.push_back(r.truth["view_dir_error_deg"]);
+      if (r.truth.contains("view_dir_nominal_error_deg")) v_err_nominal.push_back(r.truth["view_dir_nominal_error_deg"]);
     }
   }
   const long done_now = s.total - s.skipped;
@@ -58,10 +65,37 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t b
                 median(rms), median(rms_dlt), *std::max_element(rms.begin(), rms.end()));
     std::printf("  tags used       median %.0f of %zu\n", median(used), board_tags);
   }
-  if (truth && !h_err.empty())
-    std::printf("  vs ground truth homography error median %.4f px (max %.4f), corner error median %.4f px, "
-                "texture PSNR median %.2f dB\n",
-                median(h_err), *std::max_element(h_err.begin(), h_err.end()), median(c_err), median(psnr));
+  if (truth && !h_err.empty()) {
+    std::printf("  vs ground truth homography error median %.4f px (max %.4f), corner error median %.4f px, ",
+                median(h_err), *std::max_element(h_err.begin(), h_err.end()), median(c_err));
+    if (psnr.empty())
+      std::printf("textures not compared (the truth's texel density differs)\n");
+    else
+      std::printf("texture PSNR median %.2f dB\n", median(psnr));
+  }
+  if (s.measured_poses == 0) {
+    std::printf("  view dirs       nominal (no camera model: no pose measured)\n");
+  } else {
+    std::printf("  view dirs       measured for %ld of %ld images (board pose)", s.measured_poses, s.total);
+    if (!deviation.empty())
+      std::printf("; from the nominal ones median %.3f deg, max %.3f deg", median(deviation), max_of(deviation));
+    std::printf("\n");
+  }
+  if (truth && !v_err.empty())
+    std::printf("  vs ground truth view direction error median %.4f deg (max %.4f); nominal directions median %.3f deg (max %.3f)\n",
+                median(v_err), max_of(v_err), median(v_err_nominal), max_of(v_err_nominal));
+  for (size_t k = 0; k < s.view_deviating.size(); ++k) {
+    if (k == 10) {
+      std::printf("  ... and %zu more images off their nominal view direction (records.jsonl: view_deviation_deg)\n",
+                  s.view_deviating.size() - 10);
+      break;
+    }
+    const long index = s.view_deviating[k];
+    const auto it = std::find_if(s.records.begin(), s.records.end(), [&](const auto& r) { return r.index == index; });
+    std::printf("  view off        %s (camera %s): measured direction %.2f deg from the nominal one (more than %.2f): "
+                "a camera that was bumped, or a wrong rig file?\n",
+                it->source.c_str(), it->camera.empty() ? "?" : it->camera.c_str(), *it->view_deviation_deg(), max_deviation_deg);
+  }
   int shown = 0;
   for (const auto& r : s.records) {
     if (r.accepted) continue;
@@ -78,17 +112,26 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t b
   }
 }
 
-json summary_json(const rectify::BatchSummary& s, const fs::path& out) {
+json summary_json(const rectify::BatchSummary& s, const fs::path& out, double max_deviation_deg) {
   json images = json::array();
   for (const auto& r : s.records) {
-    json j = {{"index", r.index}, {"source", r.source}, {"verdict", r.accepted ? "accepted" : "rejected"},
+    const auto deviation = r.view_deviation_deg();
+    const auto dir = r.view_dir();
+    json j = {{"index", r.index}, {"source", r.source}, {"camera", r.camera.empty() ? json(nullptr) : json(r.camera)},
+              {"verdict", r.accepted ? "accepted" : "rejected"},
               {"reason", r.reason}, {"tags_used", r.quality.tags_used}, {"rms_px", r.quality.rms_px},
-              {"rms_dlt_px", r.quality.rms_dlt_px}, {"texture", r.texture}};
+              {"rms_dlt_px", r.quality.rms_dlt_px}, {"texture", r.texture},
+              {"view_dir", dir ? json_vec3(*dir) : json(nullptr)},
+              {"view_dir_source", r.pose ? json("measured") : dir ? json("nominal") : json(nullptr)},
+              {"view_deviation_deg", deviation ? json(*deviation) : json(nullptr)},
+              {"view_deviation_flagged", deviation && *deviation > max_deviation_deg}};
     if (r.truth.is_object()) j["truth"] = r.truth;
     images.push_back(j);
   }
   return {{"out", out.string()}, {"total", s.total}, {"accepted", s.accepted}, {"rejected", s.rejected},
           {"skipped", s.skipped}, {"seconds", s.seconds},
+          {"view_directions", {{"measured", s.measured_poses}, {"max_deviation_deg", max_deviation_deg},
+                               {"flagged", s.view_deviating.size()}, {"flagged_images", s.view_deviating}}},
           {"stage_seconds", {{"detect", s.stage_seconds.detect_s}, {"refine", s.stage_seconds.refine_s},
                              {"warp", s.stage_seconds.warp_s}}},
           {"images", images}};
@@ -99,7 +142,7 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out) {
 Command add_rectify_command(CLI::App& app) {
   struct Options {
     std::string session, images, board, camera, out, format = "exr";
-    double texels_per_mm = 0;
+    double texels_per_mm = 0, max_view_deviation = 2;
     int size = 0, threads = 0;
     bool force = false, json = false, quiet = false, no_refine = false;
     rectify::RectifyOptions r;
@@ -110,8 +153,14 @@ Command add_rectify_command(CLI::App& app) {
   sub->add_option("--images", o->images, "Instead of a session: a folder of photos, or a pattern like 'dir/*.jpg'");
   sub->add_option("--board", o->board, "Board file (required with --images; a session has its own)")
       ->check(CLI::ExistingFile);
-  sub->add_option("--camera", o->camera, "Camera model JSON (intrinsics + distortion); a session has its own")
+  sub->add_option("--camera", o->camera,
+                  "Camera model JSON (intrinsics + distortion): for --images, or one model for every camera of a "
+                  "session instead of each camera's own")
       ->check(CLI::ExistingFile);
+  sub->add_option("--max-view-deviation", o->max_view_deviation,
+                  "Flag images whose measured view direction is further than this (degrees) from the nominal one "
+                  "(default 2; never a rejection)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--out", o->out, "Rectified set directory (created, or continued on a re-run)")->required();
   sub->add_option("--texels-per-mm", o->texels_per_mm, "Texture density (default 4)")->check(CLI::PositiveNumber);
   sub->add_option("--size", o->size, "Texture width in texels instead (height follows the sample's aspect)")
@@ -144,12 +193,15 @@ Command add_rectify_command(CLI::App& app) {
             rectify::RectifiedSetHeader header;
             std::vector<rectify::BatchInput> inputs;
             std::optional<GroundTruth> truth;
+            std::optional<CameraModel> shared;
+            if (!o->camera.empty()) shared = read_json_file_as<CameraModel>(o->camera);
             if (!o->session.empty()) {
               const Session s = read_session(o->session);
               header.source_kind = "session";
               header.source = o->session;
               header.board = o->board.empty() ? s.board : load_board(o->board);
-              header.camera = s.header.cameras.at(0).model;
+              header.cameras = rectify::session_camera_models(s.header, shared);
+              header.camera_source = shared ? "file" : "session";
               inputs = rectify::inputs_from_session(s);
               if (s.has_ground_truth) truth = read_ground_truth(o->session);
             } else {
@@ -157,10 +209,9 @@ Command add_rectify_command(CLI::App& app) {
               header.source_kind = "images";
               header.source = o->images;
               header.board = load_board(o->board);
+              if (shared) header.cameras["camera"] = *shared;  // plain photos: one camera, id "camera"
+              header.camera_source = shared ? "file" : "none";
               inputs = rectify::inputs_from_images(o->images);
-            }
-            if (!o->camera.empty()) {
-              header.camera = read_json_file_as<CameraModel>(o->camera);
             }
             const RectMm& sample = header.board.sample;
             const double tpm = o->size > 0 ? o->size / sample.width() : (o->texels_per_mm > 0 ? o->texels_per_mm : 4.0);
@@ -168,15 +219,17 @@ Command add_rectify_command(CLI::App& app) {
             header.texture_format = o->format;
             if (o->no_refine) o->r.refine_corners = o->r.refine_homography = false;
             header.options = options_json(o->r);
+            if (shared) header.options["camera_file"] = o->camera;
             rectify::BatchOptions b;
             b.threads = o->threads;
             b.force = o->force;
+            b.max_view_deviation_deg = o->max_view_deviation;
             b.progress.enabled = !o->quiet;
             const auto summary = rectify::rectify_batch(inputs, header, o->out, o->r, b, truth ? &*truth : nullptr);
             if (o->json)
-              std::printf("%s\n", summary_json(summary, o->out).dump(2).c_str());
+              std::printf("%s\n", summary_json(summary, o->out, o->max_view_deviation).dump(2).c_str());
             else
-              print_summary(summary, o->out, header.board.tags.size(), truth.has_value());
+              print_summary(summary, o->out, header.board.tags.size(), truth.has_value(), o->max_view_deviation);
             return 0;
           }};
 }

@@ -1,10 +1,12 @@
-// btfkit sim: a capture session on the simulated rig, with ground truth.
+// btfkit sim: a capture session on the simulated rig, with ground truth; or, when the config has
+// a calibration section, a calibration capture (photos of a target, the true camera and poses).
 #include <cstdio>
 #include <memory>
 
 #include "cli/commands.hpp"
 #include "cli/format.hpp"
 #include "core/json_io.hpp"
+#include "sim/calibration_capture.hpp"
 #include "sim/sim_capture.hpp"
 
 namespace btfkit::cli {
@@ -20,8 +22,9 @@ Command add_sim_command(CLI::App& app) {
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand(
-      "sim", "Capture a session on the simulated rig (frames, journal, ground truth)");
-  sub->add_option("--out", o->out, "Session directory to create")->required();
+      "sim", "Capture a session on the simulated rig (frames, journal, ground truth), or calibration photos "
+             "of a target when the config has a calibration section");
+  sub->add_option("--out", o->out, "Session (or calibration capture) directory to create")->required();
   sub->add_option("--config", o->config_file,
                   "JSON settings (docs/sim.md); options given here override it")
       ->check(CLI::ExistingFile);
@@ -73,6 +76,12 @@ Command add_sim_command(CLI::App& app) {
             if (o->threads >= 0) c.threads = o->threads;
             ProgressOptions progress;
             progress.enabled = !o->quiet;
+            if (c.calibration) {
+              const auto s = sim::run_calibration_capture(c, o->out, progress);
+              std::printf("btfkit sim: %d calibration photos (%s target, %s) in %s -> %s\n", s.photos, s.target.c_str(),
+                          format_bytes(s.bytes).c_str(), format_duration(s.seconds).c_str(), o->out.c_str());
+              return 0;
+            }
             const auto s = sim::run_sim_capture(c, o->out, progress);
             std::printf("btfkit sim: %ld frames (%s, %s) in %s -> %s\n", s.captured,
                         c.material.name.c_str(), format_bytes(s.bytes).c_str(),

@@ -19,12 +19,21 @@ static double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
 }
 
 void Board::validate() const {
+  if (chessboard) {
+    const Chessboard& c = *chessboard;
+    if (!tags.empty()) throw Error("board: has both tags and a chessboard (a board file describes one target)");
+    if (c.columns < 2 || c.rows < 2 || c.columns > 1000 || c.rows > 1000)
+      throw Error("board: chessboard needs 2..1000 inner corners per row and column (got " +
+                  std::to_string(c.columns) + " x " + std::to_string(c.rows) + ")");
+    if (!(std::isfinite(c.square_mm) && c.square_mm > 0)) throw Error("board: chessboard square_mm must be positive");
+    return;
+  }
   if (family.empty()) throw Error("board: empty tag family");
   if (!(std::isfinite(sample.x0) && std::isfinite(sample.x1) && std::isfinite(sample.y0) &&
         std::isfinite(sample.y1)) ||
       !(sample.x0 < sample.x1 && sample.y0 < sample.y1))
     throw Error("board: sample rectangle must have x0 < x1 and y0 < y1");
-  if (tags.empty()) throw Error("board: no tags");
+  if (tags.empty()) throw Error("board: has neither tags nor a chessboard");
   std::set<int> ids;
   for (size_t i = 0; i < tags.size(); ++i) {
     const BoardTag& t = tags[i];
@@ -82,6 +91,12 @@ Board make_ring_board(const BoardLayoutOptions& o) {
 }
 
 void to_json(nlohmann::json& j, const Board& b) {
+  if (b.chessboard) {
+    j = nlohmann::json{{"format", "btfkit-board"}, {"version", 1}, {"units", "mm"},
+                       {"chessboard", {{"columns", b.chessboard->columns}, {"rows", b.chessboard->rows},
+                                       {"square_mm", b.chessboard->square_mm}}}};
+    return;
+  }
   j = nlohmann::json{{"format", "btfkit-board"},
                      {"version", 1},
                      {"units", "mm"},
@@ -103,6 +118,19 @@ void from_json(const nlohmann::json& j, Board& b) {
   int version = json_field_or<int>(j, "version", 1, ctx);
   if (version != 1) throw Error("board: unsupported version " + std::to_string(version));
   b = Board{};
+  const bool has_tags = j.contains("tags"), has_chessboard = j.contains("chessboard");
+  if (has_tags && has_chessboard)
+    throw Error("board: has both 'tags' and 'chessboard' (a board file describes one target)");
+  if (!has_tags && !has_chessboard) throw Error("board: has neither 'tags' nor 'chessboard'");
+  if (has_chessboard) {
+    const auto c = json_field<nlohmann::json>(j, "chessboard", ctx);
+    check_known_fields(c, {"columns", "rows", "square_mm"}, "board: chessboard");
+    b.chessboard = Chessboard{json_field<int>(c, "columns", "board: chessboard"),
+                              json_field<int>(c, "rows", "board: chessboard"),
+                              json_field<double>(c, "square_mm", "board: chessboard")};
+    b.validate();
+    return;
+  }
   b.family = json_field<std::string>(j, "family", ctx);
   const auto s = json_field<nlohmann::json>(j, "sample", ctx);
   b.sample = {json_field<double>(s, "x0", "board: sample"), json_field<double>(s, "y0", "board: sample"),

@@ -4,6 +4,7 @@
 // format is in docs/formats.md.
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,15 +29,30 @@ struct BoardTag {
   std::array<Eigen::Vector2d, 4> corners_mm;
 };
 
+// A chessboard calibration target, OpenCV's convention: `columns` x `rows` INNER corners (where
+// four squares meet). Inner corner (i, j), i < columns along a row, j < rows, lies at
+// (i * square_mm, j * square_mm) in the board's frame (right-handed, z out of the printed side).
+// Which physical corner is (0, 0) is fixed by OpenCV's detector for asymmetric patterns (one count
+// odd, one even): calibration/chessboard_corners.hpp, docs/formats.md.
+struct Chessboard {
+  int columns = 0, rows = 0;
+  double square_mm = 0;
+  Eigen::Vector2d corner_mm(int i, int j) const { return {i * square_mm, j * square_mm}; }
+};
+
 struct Board {
   std::string family = "tag36h11";
   RectMm sample;  // the sample's rectangle: what rectification maps to the texture
   std::vector<BoardTag> tags;
+  // Set for a chessboard target (calibration only: no tags, no sample window; `sample` is unused).
+  std::optional<Chessboard> chessboard;
 
+  bool is_chessboard() const { return chessboard.has_value(); }
   const BoardTag* find_tag(int id) const;
   // Throws btfkit::Error naming the first problem: empty family, bad sample rectangle, duplicate
   // or negative id, non-finite corner, a tag that is not a counter-clockwise convex quad, a tag
-  // that overlaps the sample rectangle.
+  // that overlaps the sample rectangle; for a chessboard, fewer than 2 x 2 inner corners or a
+  // square that is not positive.
   void validate() const;
 };
 

@@ -45,9 +45,13 @@ struct DistortionEval {
 DistortionEval evaluate_distortion(const Distortion& d, const Eigen::Vector2d& p) {
   const double x = p.x(), y = p.y();
   const double r2 = x * x + y * y;
-  const double radial = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
-  // d(radial)/d(r2); d(r2)/dx = 2x.
-  const double dradial = d.k1 + r2 * (2 * d.k2 + 3 * r2 * d.k3);
+  const double num = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+  const double den = 1 + r2 * (d.k4 + r2 * (d.k5 + r2 * d.k6));
+  const double radial = num / den;
+  // d(radial)/d(r2) by the quotient rule; d(r2)/dx = 2x.
+  const double dnum = d.k1 + r2 * (2 * d.k2 + 3 * r2 * d.k3);
+  const double dden = d.k4 + r2 * (2 * d.k5 + 3 * r2 * d.k6);
+  const double dradial = (dnum * den - num * dden) / (den * den);
   DistortionEval e;
   e.value = {x * radial + 2 * d.p1 * x * y + d.p2 * (r2 + 2 * x * x),
              y * radial + d.p1 * (r2 + 2 * y * y) + 2 * d.p2 * x * y};
@@ -98,6 +102,15 @@ Eigen::Vector3d vector3_from_json(const nlohmann::json& v, const std::string& wh
 }
 
 }  // namespace
+
+Distortion Distortion::from_opencv_order(const double* c, int n) {
+  if (n != 4 && n != 5 && n != 8) throw Error(message("distortion: ", n, " coefficients (OpenCV takes 4, 5 or 8)"));
+  Distortion d;
+  d.k1 = c[0], d.k2 = c[1], d.p1 = c[2], d.p2 = c[3];
+  if (n >= 5) d.k3 = c[4];
+  if (n == 8) d.k4 = c[5], d.k5 = c[6], d.k6 = c[7];
+  return d;
+}
 
 Eigen::Matrix3d CameraModel::K() const {
   Eigen::Matrix3d k;
@@ -190,6 +203,9 @@ void CameraModel::validate() const {
   check_finite(distortion.k3, "distortion.k3");
   check_finite(distortion.p1, "distortion.p1");
   check_finite(distortion.p2, "distortion.p2");
+  check_finite(distortion.k4, "distortion.k4");
+  check_finite(distortion.k5, "distortion.k5");
+  check_finite(distortion.k6, "distortion.k6");
   if (fx <= 0 || fy <= 0) {
     throw Error(
         message("camera: focal lengths must be positive (got fx = ", fx, ", fy = ", fy, ")"));
@@ -241,6 +257,11 @@ void to_json(nlohmann::json& j, const CameraModel& c) {
                        {"k3", c.distortion.k3},
                        {"p1", c.distortion.p1},
                        {"p2", c.distortion.p2}}}};
+  if (c.distortion.is_rational()) {
+    j["distortion"]["k4"] = c.distortion.k4;
+    j["distortion"]["k5"] = c.distortion.k5;
+    j["distortion"]["k6"] = c.distortion.k6;
+  }
 }
 
 void from_json(const nlohmann::json& j, CameraModel& c) {
@@ -260,6 +281,8 @@ void from_json(const nlohmann::json& j, CameraModel& c) {
   m.distortion.k3 = number_field(d, kObject, "k3", "distortion.");
   m.distortion.p1 = number_field(d, kObject, "p1", "distortion.");
   m.distortion.p2 = number_field(d, kObject, "p2", "distortion.");
+  for (auto [key, field] : {std::pair{"k4", &Distortion::k4}, {"k5", &Distortion::k5}, {"k6", &Distortion::k6}})
+    if (d.contains(key)) m.distortion.*field = number_field(d, kObject, key, "distortion.");
   m.validate();
   c = m;
 }

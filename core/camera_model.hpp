@@ -1,5 +1,7 @@
 #pragma once
-// Pinhole camera with Brown-Conrady distortion, the model OpenCV uses (same k1, k2, p1, p2, k3).
+// Pinhole camera with Brown-Conrady distortion, the model OpenCV uses (same k1, k2, p1, p2, k3,
+// and k4, k5, k6 of its rational model: the radial factor is (1 + k1 r^2 + k2 r^4 + k3 r^6) /
+// (1 + k4 r^2 + k5 r^4 + k6 r^6)).
 //
 // Pixel convention: integer pixel coordinates are pixel CENTRES (OpenCV's convention); pixel (0,0)
 // covers [-0.5, 0.5] x [-0.5, 0.5]. The apriltag library reports corners with the origin at the
@@ -7,16 +9,33 @@
 //
 // Frames: a point X in the sample (world) frame maps to the camera frame as R X + t; the camera
 // looks along its +z, x to the right of the image, y down the image.
+#include <array>
+
 #include <Eigen/Core>
 #include <nlohmann/json_fwd.hpp>
 
 namespace btfkit {
 
 struct Distortion {
-  double k1 = 0, k2 = 0, k3 = 0;  // radial
+  double k1 = 0, k2 = 0, k3 = 0;  // radial, numerator
   double p1 = 0, p2 = 0;          // tangential
-  bool is_zero() const { return k1 == 0 && k2 == 0 && k3 == 0 && p1 == 0 && p2 == 0; }
+  double k4 = 0, k5 = 0, k6 = 0;  // radial, denominator (OpenCV's rational model; 0 = Brown-Conrady)
+  bool is_zero() const { return k1 == 0 && k2 == 0 && k3 == 0 && p1 == 0 && p2 == 0 && !is_rational(); }
+  bool is_rational() const { return k4 != 0 || k5 != 0 || k6 != 0; }
+  // In OpenCV's order: k1, k2, p1, p2, k3, k4, k5, k6.
+  std::array<double, 8> opencv_order() const { return {k1, k2, p1, p2, k3, k4, k5, k6}; }
+  static Distortion from_opencv_order(const double* c, int n);  // n = 4, 5 or 8
 };
+
+// The distortion of normalised coordinates (x, y) with coefficients `d` in OpenCV's order, for
+// any scalar type (Ceres' Jets included): the one formula every solver and projection uses.
+template <typename T>
+void distort_normalized(const T* d, const T& x, const T& y, T& xd, T& yd) {
+  const T r2 = x * x + y * y;
+  const T radial = (T(1) + r2 * (d[0] + r2 * (d[1] + r2 * d[4]))) / (T(1) + r2 * (d[5] + r2 * (d[6] + r2 * d[7])));
+  xd = x * radial + T(2) * d[2] * x * y + d[3] * (r2 + T(2) * x * x);
+  yd = y * radial + d[2] * (r2 + T(2) * y * y) + T(2) * d[3] * x * y;
+}
 
 struct CameraModel {
   int width = 0, height = 0;  // image size in pixels
@@ -62,7 +81,8 @@ Eigen::Matrix3d turntable_rig_to_sample(double turntable_deg);
 // Image "up" is towards the zenith, except looking straight down, where it is +y of the rig.
 CameraPose nominal_view_pose(const Eigen::Vector3d& dir, double distance_mm, double turntable_deg);
 
-// JSON: {"width","height","fx","fy","cx","cy","distortion":{"k1","k2","k3","p1","p2"}} and
+// JSON: {"width","height","fx","fy","cx","cy","distortion":{"k1","k2","k3","p1","p2"[,"k4","k5","k6"]}}
+// (k4..k6 written only when non-zero; other fields, e.g. a calibration's report, are ignored) and
 // {"R": [[..],[..],[..]], "t": [..]}. from_json validates and throws btfkit::Error.
 void to_json(nlohmann::json& j, const CameraModel& c);
 void from_json(const nlohmann::json& j, CameraModel& c);

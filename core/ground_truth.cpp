@@ -13,6 +13,12 @@ void to_json(nlohmann::json& j, const TruthHeader& h) {
   j = {{"format", "btfkit-truth"}, {"version", 1},       {"texture_frame", h.texture},
        {"camera", h.camera},       {"material", h.material}, {"texture_units", "normalised digital value, linear"},
        {"extra", h.extra}};
+  if (!h.cameras.empty()) j["cameras"] = h.cameras;
+}
+
+const CameraModel& TruthHeader::camera_of(const std::string& id) const {
+  const auto it = cameras.find(id);
+  return it == cameras.end() ? camera : it->second;
 }
 
 void from_json(const nlohmann::json& j, TruthHeader& h) {
@@ -24,6 +30,7 @@ void from_json(const nlohmann::json& j, TruthHeader& h) {
   h.camera = json_field<CameraModel>(j, "camera", ctx);
   h.material = json_field<std::string>(j, "material", ctx);
   h.extra = json_field_or<nlohmann::json>(j, "extra", nlohmann::json::object(), ctx);
+  h.cameras = json_field_or<std::map<std::string, CameraModel>>(j, "cameras", {}, ctx);
 }
 
 void to_json(nlohmann::json& j, const FrameTruth& t) {

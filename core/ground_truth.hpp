@@ -22,11 +22,14 @@ class JsonlAppender;
 
 struct TruthHeader {
   TextureFrame texture;   // frame of the ideal textures
-  CameraModel camera;     // the true intrinsics and distortion
+  CameraModel camera;     // the true intrinsics and distortion (of the first camera)
+  std::map<std::string, CameraModel> cameras;  // each camera's, by id, when they differ (else empty)
   std::string material;   // built-in material name
   // Ideal textures are in the units of the stored frames (normalised digital value, linear, 1 =
   // full scale) before noise, clipping and quantisation.
   nlohmann::json extra = nlohmann::json::object();
+  // The true model of camera `id`: its own, or the shared one.
+  const CameraModel& camera_of(const std::string& id) const;
 };
 
 struct FrameTruth {

@@ -9,6 +9,7 @@
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "rectify/pose.hpp"
 #include "rectify/truth_check.hpp"
 
 namespace btfkit::rectify {
@@ -21,6 +22,7 @@ std::vector<BatchInput> inputs_from_session(const Session& s) {
     in.index = rec.frame;
     in.path = s.dir / rec.file;
     in.source = rec.file;
+    in.camera = rec.camera;
     in.load.transfer = s.header.camera(rec.camera).transfer;
     in.context = {rec.view, rec.light, rec.view_dir, rec.light_dir, rec.exposure_us, rec.gain};
     out.push_back(in);
@@ -67,14 +69,39 @@ std::vector<BatchInput> inputs_from_images(const std::string& spec) {
   return out;
 }
 
+std::map<std::string, CameraModel> session_camera_models(const SessionHeader& header,
+                                                         const std::optional<CameraModel>& shared) {
+  std::map<std::string, CameraModel> out;
+  for (const auto& c : header.cameras) out[c.id] = shared ? *shared : c.model;
+  return out;
+}
+
+namespace {
+
+// The camera id an input is rectified with (see BatchInput::camera).
+std::string camera_id(const BatchInput& in, const RectifiedSetHeader& header) {
+  if (!in.camera.empty()) {
+    if (!header.cameras.empty() && !header.camera_of(in.camera))
+      throw Error("rectify: " + in.source + " was taken by camera '" + in.camera +
+                  "', which has no lens model in the set's cameras");
+    return in.camera;
+  }
+  if (header.cameras.size() == 1) return header.cameras.begin()->first;
+  if (header.cameras.empty()) return "";
+  throw Error("rectify: " + in.source + " names no camera and the set has " + std::to_string(header.cameras.size()));
+}
+
+}  // namespace
+
 BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHeader header,
                            const fs::path& out_dir, const RectifyOptions& options,
                            const BatchOptions& batch, const GroundTruth* truth) {
   const auto start = std::chrono::steady_clock::now();
   RectifiedSetWriter writer(out_dir, header, batch.force);
   std::vector<const BatchInput*> todo;
+  std::vector<std::string> cameras;  // per todo entry
   for (const auto& in : inputs)
-    if (!writer.done(in.index)) todo.push_back(&in);
+    if (!writer.done(in.index)) todo.push_back(&in), cameras.push_back(camera_id(in, header));
 
   BatchSummary summary;
   summary.total = long(inputs.size());
@@ -91,27 +118,34 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
   Progress progress("rectify", long(todo.size()), "images", batch.progress);
   parallel_for_workers(todo.size(), workers, [&](size_t i, int w) {
     if (!rectifiers[size_t(w)])
-      rectifiers[size_t(w)] = std::make_unique<Rectifier>(header.board, header.camera, header.texture, per_worker);
+      rectifiers[size_t(w)] = std::make_unique<Rectifier>(header.board, std::nullopt, header.texture, per_worker);
     const BatchInput& in = *todo[i];
     RectifiedRecord rec;
     rec.index = in.index;
     rec.source = in.source;
+    rec.camera = cameras[i];
     rec.context = in.context;
     RectifiedImage r;
     try {
       const Image photo = load_image(in.path, in.load);
       const auto t0 = std::chrono::steady_clock::now();
-      r = rectifiers[size_t(w)]->rectify(photo);
+      r = rectifiers[size_t(w)]->rectify(photo, header.camera_of(rec.camera));
       rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (truth && !r.corners.empty()) {
         const FrameTruth& t = truth->frame(in.index);
         const Image ideal = load_image(truth->dir / t.texture_file);
-        const TruthErrors e = compare_with_truth(r, t, truth->header.camera, header.board.sample, &ideal);
+        const TruthErrors e = compare_with_truth(r, t, truth->header.camera_of(rec.camera), header.board.sample, &ideal);
         std::vector<double> c = e.corner_errors_px;
         std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
         rec.truth = {{"homography_error_px", e.homography_px},
                      {"corner_error_median_px", c.empty() ? 0.0 : c[c.size() / 2]}};
-        if (!r.texture.empty()) rec.truth["texture_psnr_db"] = e.texture_psnr_db;
+        if (!r.texture.empty() && ideal.width == r.texture.width && ideal.height == r.texture.height)
+          rec.truth["texture_psnr_db"] = e.texture_psnr_db;  // else not compared (another texel density)
+        if (r.pose) {
+          rec.truth["view_dir_error_deg"] = angle_deg(view_direction(*r.pose), t.view_dir);
+          rec.truth["camera_centre_error_mm"] = (r.pose->centre() - t.pose.centre()).norm();
+        }
+        if (in.context.view_dir) rec.truth["view_dir_nominal_error_deg"] = angle_deg(*in.context.view_dir, t.view_dir);
       }
     } catch (const std::exception& e) {  // an unreadable image is a verdict, not the end of the batch
       r = RectifiedImage{};
@@ -121,6 +155,8 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
     rec.reason = r.quality.reason;
     rec.quality = r.quality;
     rec.homography = r.homography;
+    rec.pose = r.pose;
+    rec.pose_rms_px = r.pose_rms_px;
     rec = writer.write(rec, rec.accepted ? &r.texture : nullptr, rec.accepted ? &r.mask : nullptr);
     {
       std::lock_guard lock(mutex);
@@ -134,7 +170,12 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
   progress.finish();
   std::sort(summary.records.begin(), summary.records.end(),
             [](const RectifiedRecord& a, const RectifiedRecord& b) { return a.index < b.index; });
-  for (const auto& r : summary.records) (r.accepted ? summary.accepted : summary.rejected)++;
+  for (const auto& r : summary.records) {
+    (r.accepted ? summary.accepted : summary.rejected)++;
+    summary.measured_poses += r.pose.has_value();
+    const auto deviation = r.view_deviation_deg();
+    if (deviation && *deviation > batch.max_view_deviation_deg) summary.view_deviating.push_back(r.index);
+  }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }

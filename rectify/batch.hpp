@@ -2,6 +2,7 @@
 // Rectifying many images: a session's frames or a folder of photos, in parallel, with progress,
 // skipping what an earlier run finished, recording every image (rejected ones with the reason).
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,6 +18,9 @@ struct BatchInput {
   long index = 0;
   std::filesystem::path path;
   std::string source;  // as recorded: relative to the session, or the path found
+  // The camera that took it (session: the frame record's id). Empty: the set's only camera, if it
+  // has exactly one model, else none.
+  std::string camera;
   ImageLoadOptions load;
   FrameContext context;
 };
@@ -27,9 +31,18 @@ std::vector<BatchInput> inputs_from_session(const Session& session);
 // part has * or ?, sorted by name. Throws btfkit::Error if nothing matches.
 std::vector<BatchInput> inputs_from_images(const std::string& dir_or_glob);
 
+// The lens models of a set made from a session: each camera's own model from session.json, by id,
+// or `shared` for every camera (a --camera file: one model for the whole rig, as before each
+// camera had its own).
+std::map<std::string, CameraModel> session_camera_models(const SessionHeader& header,
+                                                         const std::optional<CameraModel>& shared = std::nullopt);
+
 struct BatchOptions {
   int threads = 0;  // 0: all cores. Images run in parallel; a lone image uses them inside.
   bool force = false;  // start RECT_DIR anew instead of continuing it
+  // A measured view direction further than this from the nominal one (the session's) is flagged
+  // in the summary (a camera that was bumped, or a wrong rig file); never a rejection.
+  double max_view_deviation_deg = 2;
   ProgressOptions progress;
 };
 
@@ -38,9 +51,13 @@ struct BatchSummary {
   double seconds = 0;
   StageTimes stage_seconds;               // summed over the images processed now
   std::vector<RectifiedRecord> records;   // all, including those of earlier runs
+  long measured_poses = 0;                // records with a measured pose
+  std::vector<long> view_deviating;       // indices of records beyond max_view_deviation_deg
 };
 
-// `truth`, when given (a simulated session), adds errors against it to each record.
+// `truth`, when given (a simulated session), adds errors against it to each record (using the
+// true model of each frame's camera). Throws btfkit::Error before any work when an input names a
+// camera the header has no model for (while it has models for others).
 BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHeader header,
                            const std::filesystem::path& out_dir, const RectifyOptions& options,
                            const BatchOptions& batch, const GroundTruth* truth = nullptr);

@@ -1,8 +1,10 @@
 // The only translation unit that includes Ceres in rectify/ (it costs ~45 s to compile).
 #include <ceres/ceres.h>
+#include <ceres/rotation.h>
 
 #include "core/error.hpp"
 #include "rectify/homography.hpp"
+#include "rectify/pose.hpp"
 
 namespace btfkit::rectify {
 namespace {
@@ -21,12 +23,12 @@ struct ReprojectionCost {
     T u = (h[0] * X + h[1] * Y + h[2]) / w;
     T v = (h[3] * X + h[4] * Y + h[5]) / w;
     if (camera && !camera->distortion.is_zero()) {
-      const Distortion& d = camera->distortion;
+      const auto coefficients = camera->distortion.opencv_order();
+      T d[8];
+      for (int k = 0; k < 8; ++k) d[k] = T(coefficients[size_t(k)]);
       const T x = (u - T(camera->cx)) / T(camera->fx), y = (v - T(camera->cy)) / T(camera->fy);
-      const T r2 = x * x + y * y;
-      const T radial = T(1) + r2 * (T(d.k1) + r2 * (T(d.k2) + r2 * T(d.k3)));
-      const T xd = x * radial + T(2 * d.p1) * x * y + T(d.p2) * (r2 + T(2) * x * x);
-      const T yd = y * radial + T(d.p1) * (r2 + T(2) * y * y) + T(2 * d.p2) * x * y;
+      T xd, yd;
+      distort_normalized(d, x, y, xd, yd);
       u = xd * T(camera->fx) + T(camera->cx);
       v = yd * T(camera->fy) + T(camera->cy);
     }
@@ -36,7 +38,68 @@ struct ReprojectionCost {
   }
 };
 
+// Residual of one board point through a pose (angle-axis a[0..2], translation a[3..5]) and the
+// whole camera model, minus the measured distorted pixel.
+struct PoseReprojectionCost {
+  Eigen::Vector2d board, pixel;
+  double inv_sigma;
+  const CameraModel* camera;
+
+  template <typename T>
+  bool operator()(const T* a, T* r) const {
+    const T X[3] = {T(board.x()), T(board.y()), T(0)};
+    T P[3];
+    ceres::AngleAxisRotatePoint(a, X, P);
+    for (int k = 0; k < 3; ++k) P[k] += a[3 + k];
+    const T x = P[0] / P[2], y = P[1] / P[2];
+    const auto coefficients = camera->distortion.opencv_order();
+    T d[8];
+    for (int k = 0; k < 8; ++k) d[k] = T(coefficients[size_t(k)]);
+    T xd, yd;
+    distort_normalized(d, x, y, xd, yd);
+    r[0] = (xd * T(camera->fx) + T(camera->cx) - T(pixel.x())) * T(inv_sigma);
+    r[1] = (yd * T(camera->fy) + T(camera->cy) - T(pixel.y())) * T(inv_sigma);
+    return true;
+  }
+};
+
+ceres::Solver::Options solver_options(int max_iterations) {
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = max_iterations;
+  options.function_tolerance = 1e-14;
+  options.parameter_tolerance = 1e-14;
+  options.gradient_tolerance = 1e-16;
+  options.num_threads = 1;
+  options.logging_type = ceres::SILENT;
+  return options;
+}
+
 }  // namespace
+
+CameraPose refine_pose(const CameraPose& initial, const std::vector<Correspondence>& c, const CameraModel& camera,
+                       const HomographyRefineOptions& o, bool* converged) {
+  if (c.size() < 4) throw Error("pose refinement: needs at least 4 correspondences, got " + std::to_string(c.size()));
+  double a[6];
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R0 = initial.R;
+  ceres::RotationMatrixToAngleAxis(ceres::RowMajorAdapter3x3(R0.data()), a);
+  for (int k = 0; k < 3; ++k) a[3 + k] = initial.t[k];
+  ceres::Problem problem;
+  for (const auto& k : c) {
+    auto* cost = new ceres::AutoDiffCostFunction<PoseReprojectionCost, 2, 6>(
+        new PoseReprojectionCost{k.board_mm, k.pixel, 1 / k.sigma_px, &camera});
+    problem.AddResidualBlock(cost, new ceres::HuberLoss(o.huber_sigmas), a);
+  }
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options(o.max_iterations), &problem, &summary);
+  if (converged) *converged = summary.termination_type == ceres::CONVERGENCE;
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R;
+  ceres::AngleAxisToRotationMatrix(a, ceres::RowMajorAdapter3x3(R.data()));
+  CameraPose p;
+  p.R = R;
+  p.t = Eigen::Vector3d(a[3], a[4], a[5]);
+  return p;
+}
 
 Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H0, const std::vector<Correspondence>& c,
                                   const CameraModel* camera, const HomographyRefineOptions& o) {
@@ -49,16 +112,8 @@ Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H0, const std::vector<C
         new ReprojectionCost{k.board_mm, k.pixel, 1 / k.sigma_px, camera});
     problem.AddResidualBlock(cost, new ceres::HuberLoss(o.huber_sigmas), h);
   }
-  ceres::Solver::Options options;
-  options.linear_solver_type = ceres::DENSE_QR;
-  options.max_num_iterations = o.max_iterations;
-  options.function_tolerance = 1e-14;
-  options.parameter_tolerance = 1e-14;
-  options.gradient_tolerance = 1e-16;
-  options.num_threads = 1;
-  options.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
+  ceres::Solve(solver_options(o.max_iterations), &problem, &summary);
   Eigen::Matrix3d H;
   H << h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0;
   return H;

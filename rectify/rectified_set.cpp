@@ -5,6 +5,7 @@
 #include "core/json_io.hpp"
 #include "core/jsonl_appender.hpp"
 #include "core/session.hpp"
+#include "rectify/pose.hpp"
 
 namespace btfkit::rectify {
 namespace fs = std::filesystem;
@@ -19,6 +20,7 @@ json identity(const RectifiedSetHeader& h) {
   json j = h;
   j.erase("created_utc");
   j.erase("options");
+  j.erase("camera_source");  // the models themselves are compared
   return j;
 }
 
@@ -28,11 +30,31 @@ json optional_json(const std::optional<T>& v) {
 }
 }  // namespace
 
+const CameraModel* RectifiedSetHeader::camera_of(const std::string& id) const {
+  const auto it = cameras.find(id);
+  return it == cameras.end() ? nullptr : &it->second;
+}
+
+std::optional<Eigen::Vector3d> RectifiedRecord::measured_view_dir() const {
+  if (!pose) return std::nullopt;
+  return view_direction(*pose);
+}
+
+std::optional<Eigen::Vector3d> RectifiedRecord::view_dir() const {
+  if (pose) return measured_view_dir();
+  return context.view_dir;
+}
+
+std::optional<double> RectifiedRecord::view_deviation_deg() const {
+  if (!pose || !context.view_dir) return std::nullopt;
+  return angle_deg(*measured_view_dir(), *context.view_dir);
+}
+
 void to_json(json& j, const RectifiedSetHeader& h) {
-  j = {{"format", "btfkit-rectified"}, {"version", 1},
+  j = {{"format", "btfkit-rectified"}, {"version", 2},
        {"source_kind", h.source_kind},  {"source", h.source},
        {"board", h.board},              {"texture_frame", h.texture},
-       {"camera", h.camera ? json(*h.camera) : json(nullptr)},
+       {"cameras", h.cameras},          {"camera_source", h.camera_source},
        {"texture_format", h.texture_format},
        {"options", h.options},          {"created_utc", h.created_utc}};
 }
@@ -41,13 +63,22 @@ void from_json(const json& j, RectifiedSetHeader& h) {
   const std::string ctx = "rectified set";
   if (json_field<std::string>(j, "format", ctx) != "btfkit-rectified")
     throw Error("rectified set: 'format' is not \"btfkit-rectified\"");
-  if (json_field<int>(j, "version", ctx) != 1) throw Error("rectified set: unsupported version");
+  const int version = json_field<int>(j, "version", ctx);
+  if (version != 1 && version != 2)
+    throw Error("rectified set: unsupported version " + std::to_string(version) + " (this btfkit reads 1 and 2)");
   h.source_kind = json_field<std::string>(j, "source_kind", ctx);
   h.source = json_field<std::string>(j, "source", ctx);
   h.board = json_field<Board>(j, "board", ctx);
   h.texture = json_field<TextureFrame>(j, "texture_frame", ctx);
-  const json cam = json_field_or<json>(j, "camera", nullptr, ctx);
-  h.camera = cam.is_null() ? std::nullopt : std::optional<CameraModel>(cam.get<CameraModel>());
+  h.cameras.clear();
+  if (version == 1) {  // one model (or none) for every image
+    const json cam = json_field_or<json>(j, "camera", nullptr, ctx);
+    if (!cam.is_null()) h.cameras["camera"] = json_field<CameraModel>(j, "camera", ctx);
+    h.camera_source = cam.is_null() ? "none" : "single";
+  } else {
+    h.cameras = json_field<std::map<std::string, CameraModel>>(j, "cameras", ctx);
+    h.camera_source = json_field_or<std::string>(j, "camera_source", "session", ctx);
+  }
   h.texture_format = json_field<std::string>(j, "texture_format", ctx);
   h.options = json_field_or<json>(j, "options", json::object(), ctx);
   h.created_utc = json_field_or<std::string>(j, "created_utc", "", ctx);
@@ -57,8 +88,11 @@ void to_json(json& j, const RectifiedRecord& r) {
   const ImageQuality& q = r.quality;
   json rejected = json::array();
   for (const auto& t : q.rejected_tags) rejected.push_back({{"id", t.id}, {"why", t.why}});
+  const auto measured = r.measured_view_dir();
+  const auto deviation = r.view_deviation_deg();
   j = {{"index", r.index},
        {"source", r.source},
+       {"camera", r.camera.empty() ? json(nullptr) : json(r.camera)},
        {"verdict", r.accepted ? "accepted" : "rejected"},
        {"reason", r.reason},
        {"texture", r.texture},
@@ -73,9 +107,14 @@ void to_json(json& j, const RectifiedRecord& r) {
        {"valid_fraction", q.valid_fraction},
        {"clipped_texels", q.clipped_texels},
        {"homography", json_mat3(r.homography)},
+       {"pose", r.pose ? json(*r.pose) : json(nullptr)},
+       {"pose_rms_px", r.pose ? json(r.pose_rms_px) : json(nullptr)},
        {"view", optional_json(r.context.view)},
        {"light", optional_json(r.context.light)},
-       {"view_dir", r.context.view_dir ? json_vec3(*r.context.view_dir) : json(nullptr)},
+       {"view_dir", r.view_dir() ? json_vec3(*r.view_dir()) : json(nullptr)},
+       {"view_dir_source", measured ? json("measured") : r.context.view_dir ? json("nominal") : json(nullptr)},
+       {"view_dir_nominal", r.context.view_dir ? json_vec3(*r.context.view_dir) : json(nullptr)},
+       {"view_deviation_deg", optional_json(deviation)},
        {"light_dir", r.context.light_dir ? json_vec3(*r.context.light_dir) : json(nullptr)},
        {"exposure_us", optional_json(r.context.exposure_us)},
        {"gain", optional_json(r.context.gain)},
@@ -87,6 +126,8 @@ void from_json(const json& j, RectifiedRecord& r) {
   const std::string ctx = "rectified record";
   r.index = json_field<long>(j, "index", ctx);
   r.source = json_field<std::string>(j, "source", ctx);
+  const json cam = json_field_or<json>(j, "camera", nullptr, ctx);
+  r.camera = cam.is_null() ? "" : json_field<std::string>(j, "camera", ctx);
   const std::string verdict = json_field<std::string>(j, "verdict", ctx);
   if (verdict != "accepted" && verdict != "rejected")
     throw Error(ctx + ": 'verdict' must be \"accepted\" or \"rejected\"");
@@ -121,8 +162,17 @@ void from_json(const json& j, RectifiedRecord& r) {
   auto opt_vec = [&](const char* k) {
     return j.contains(k) && !j[k].is_null() ? std::optional<Eigen::Vector3d>(json_vec3_field(j, k, ctx)) : std::nullopt;
   };
-  r.context = {opt_int("view"), opt_int("light"), opt_vec("view_dir"), opt_vec("light_dir"),
-               opt_double("exposure_us"), opt_double("gain")};
+  // Since version 2, "view_dir" is the measured direction when there is a pose and the session's
+  // is "view_dir_nominal"; before, "view_dir" was the session's.
+  const bool has_nominal_field = j.contains("view_dir_nominal");
+  r.context = {opt_int("view"), opt_int("light"), opt_vec(has_nominal_field ? "view_dir_nominal" : "view_dir"),
+               opt_vec("light_dir"), opt_double("exposure_us"), opt_double("gain")};
+  const json pose = json_field_or<json>(j, "pose", nullptr, ctx);
+  r.pose.reset();
+  if (!pose.is_null()) {
+    r.pose = json_field<CameraPose>(j, "pose", ctx);
+    r.pose_rms_px = json_field_or<double>(j, "pose_rms_px", 0.0, ctx);
+  }
   r.truth = json_field_or<json>(j, "truth", nullptr, ctx);
   r.seconds = json_field_or<double>(j, "seconds", 0.0, ctx);
 }
@@ -185,6 +235,8 @@ RectifiedSet read_rectified_set(const fs::path& dir, bool check_files) {
   std::set<long> seen;
   for_each_jsonl_record(records, [&](long line_no, const json& j) {
     RectifiedRecord r = j.get<RectifiedRecord>();
+    // Version 1 records name no camera: they were all taken with the set's one model.
+    if (!j.contains("camera") && s.header.cameras.size() == 1) r.camera = s.header.cameras.begin()->first;
     if (!seen.insert(r.index).second) throw Error("image " + std::to_string(r.index) + " is recorded twice");
     if (check_files && r.accepted)
       for (const auto& f : {r.texture, r.mask})

@@ -7,6 +7,7 @@
 // Written like a session: each texture and mask is durable before its record is appended, so a
 // re-run can trust every record and skip what is done.
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -33,10 +34,17 @@ struct RectifiedSetHeader {
   std::string source;       // the session directory or the image directory / pattern, as given
   Board board;
   TextureFrame texture;
-  std::optional<CameraModel> camera;
+  // The lens model of each camera, by id (COLMAP's habit: records name their camera). Empty: no
+  // model known (plain photos without --camera; no distortion assumed, no pose measured).
+  std::map<std::string, CameraModel> cameras;
+  // Where the models came from: "session" (each camera's own), "file" (one --camera model for
+  // every camera) or "none".
+  std::string camera_source = "none";
   std::string texture_format = "exr";  // exr, png (16-bit), tiff (16-bit)
   nlohmann::json options = nlohmann::json::object();  // the rectification settings used
   std::string created_utc;
+
+  const CameraModel* camera_of(const std::string& id) const;  // null when it has no model
 };
 
 // What the session's record says about an image (all empty for plain photos).
@@ -49,14 +57,26 @@ struct FrameContext {
 struct RectifiedRecord {
   long index = 0;              // session frame index, or position in the sorted image list
   std::string source;          // the input image (relative to the session for sessions)
+  std::string camera;          // the camera that took it (an id of the header's cameras); empty: unknown
   bool accepted = false;
   std::string reason;          // why rejected; empty when accepted
   std::string texture, mask;   // relative to RECT_DIR; empty when rejected
   ImageQuality quality;
   Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();  // board mm -> undistorted px
-  FrameContext context;  // from the session, when known
+  // The measured board pose (sample frame -> camera), from the homography and the camera model;
+  // none without a model or a fitted homography.
+  std::optional<CameraPose> pose;
+  double pose_rms_px = 0;  // corner RMS of the pose fit (distorted px); above rms_px when the model is off
+  FrameContext context;  // from the session, when known (context.view_dir is the nominal direction)
   nlohmann::json truth;  // errors against ground truth, for simulated sessions (else null)
   double seconds = 0;    // time to rectify (decode excluded)
+
+  // From the sample centre to the measured camera centre; none without a pose.
+  std::optional<Eigen::Vector3d> measured_view_dir() const;
+  // The measured direction, or else the nominal one (or none).
+  std::optional<Eigen::Vector3d> view_dir() const;
+  // Angle between the measured and the nominal direction, degrees, when both are known.
+  std::optional<double> view_deviation_deg() const;
 };
 
 void to_json(nlohmann::json& j, const RectifiedSetHeader& h);
@@ -93,6 +113,8 @@ struct RectifiedSet {
 };
 
 // Reads and validates; with check_files, every accepted record's texture and mask must exist.
+// Reads version 1 sets (one "camera" for all images) too: that model becomes camera "camera" and
+// their records name it; their "view_dir" is the nominal direction and they have no pose.
 RectifiedSet read_rectified_set(const std::filesystem::path& dir, bool check_files = true);
 
 }  // namespace btfkit::rectify

@@ -8,6 +8,7 @@
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "rectify/pose.hpp"
 
 namespace btfkit::rectify {
 namespace {
@@ -89,7 +90,7 @@ GreyU8 detector_input(const Image& photo, int threads, int step) {
   return out;
 }
 
-std::vector<TagDetection> Rectifier::detect_board_tags(const Image& photo) {
+std::vector<TagDetection> BoardCornerFinder::detect_board_tags(const Image& photo) {
   const long board_tags = long(board_.tags.size());
   auto known = [&](const std::vector<TagDetection>& f) {
     return std::count_if(f.begin(), f.end(), [&](const TagDetection& d) { return board_.find_tag(d.id) != nullptr; });
@@ -119,35 +120,23 @@ std::vector<TagDetection> Rectifier::detect_board_tags(const Image& photo) {
   return found;
 }
 
-Rectifier::Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options)
-    : board_(std::move(board)), camera_(std::move(camera)), frame_(frame), options_(options),
+BoardCornerFinder::BoardCornerFinder(const Board& board, const RectifyOptions& options)
+    : board_((board.validate(), board)), options_(options),
       detector_(board_.family, [&] {
+        if (board_.is_chessboard()) throw Error("a chessboard has no tags to detect (rectification needs a tag board)");
         DetectorOptions d = options_.detector;
         d.refine_edges = !options_.refine_corners;  // our edge refinement replaces the library's
         return d;
-      }()) {
-  board_.validate();
-  if (camera_) camera_->validate();
-  if (frame_.width() < 1 || frame_.height() < 1) throw Error("texture frame is empty");
-}
+      }()) {}
 
-RectifiedImage Rectifier::rectify(const Image& photo) {
-  RectifiedImage out;
-  ImageQuality& q = out.quality;
-  const CameraModel* cam = camera_ ? &*camera_ : nullptr;
-  if (camera_ && (photo.width != camera_->width || photo.height != camera_->height)) {
-    q.reason = "image is " + std::to_string(photo.width) + "x" + std::to_string(photo.height) +
-               " but the camera model is " + std::to_string(camera_->width) + "x" +
-               std::to_string(camera_->height);
-    return out;
-  }
+BoardCornerFinder::Found BoardCornerFinder::find(const Image& photo, const CameraModel* cam) {
+  Found out;
   auto t = Clock::now();
   const std::vector<TagDetection> found = detect_board_tags(photo);
-  out.times.detect_s = seconds_since(t);
-  q.tags_detected = int(found.size());
-
-  // Which detections to use: known ids, decoded confidently, seen once.
+  out.detect_s = seconds_since(t);
   t = Clock::now();
+  out.tags_detected = int(found.size());
+  // Which detections to use: known ids, decoded confidently, seen once.
   std::map<int, int> seen;
   for (const auto& d : found) ++seen[d.id];
   // Edge refinement of every detection, in parallel (each tag is independent).
@@ -157,21 +146,20 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
       if (board_.find_tag(found[i].id) && seen.at(found[i].id) == 1 && detector_.accept(found[i]))
         refined_tags[i] = refine_tag_corners(photo, found[i].corners, detector_.width_at_border(), cam, options_.edges);
     });
-  std::vector<Correspondence> corr;
   for (size_t i = 0; i < found.size(); ++i) {
     const TagDetection& d = found[i];
     const BoardTag* tag = board_.find_tag(d.id);
     if (!tag) {
-      q.rejected_tags.push_back({d.id, "not on the board"});
+      out.rejected_tags.push_back({d.id, "not on the board"});
       continue;
     }
     if (seen[d.id] > 1) {
-      q.rejected_tags.push_back({d.id, "detected " + std::to_string(seen[d.id]) + " times"});
+      out.rejected_tags.push_back({d.id, "detected " + std::to_string(seen[d.id]) + " times"});
       continue;
     }
     if (!detector_.accept(d)) {
-      q.rejected_tags.push_back({d.id, "weak decode (hamming " + std::to_string(d.hamming) +
-                                           ", margin " + std::to_string(int(d.decision_margin)) + ")"});
+      out.rejected_tags.push_back({d.id, "weak decode (hamming " + std::to_string(d.hamming) +
+                                             ", margin " + std::to_string(int(d.decision_margin)) + ")"});
       continue;
     }
     std::array<Vector2d, 4> px = d.corners, px_u;
@@ -180,7 +168,7 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
     if (options_.refine_corners) {
       const auto& refined = refined_tags[i];
       if (!refined) {
-        q.rejected_tags.push_back({d.id, "edges could not be measured"});
+        out.rejected_tags.push_back({d.id, "edges could not be measured"});
         continue;
       }
       px = refined->corners;
@@ -188,8 +176,37 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
       sigma = 0.02;  // edge-refined corners
     }
     for (int k = 0; k < 4; ++k)
-      corr.push_back({tag->corners_mm[size_t(k)], px[size_t(k)], px_u[size_t(k)], d.id, sigma});
+      out.corners.push_back({tag->corners_mm[size_t(k)], px[size_t(k)], px_u[size_t(k)], d.id, sigma});
   }
+  out.edges_s = seconds_since(t);
+  return out;
+}
+
+Rectifier::Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options)
+    : board_(std::move(board)), camera_(std::move(camera)), frame_(frame), options_(options),
+      finder_(board_, options_) {
+  if (camera_) camera_->validate();
+  if (frame_.width() < 1 || frame_.height() < 1) throw Error("texture frame is empty");
+}
+
+RectifiedImage Rectifier::rectify(const Image& photo) { return rectify(photo, camera_ ? &*camera_ : nullptr); }
+
+RectifiedImage Rectifier::rectify(const Image& photo, const CameraModel* cam) {
+  RectifiedImage out;
+  ImageQuality& q = out.quality;
+  if (cam && !(camera_ && cam == &*camera_)) cam->validate();  // the constructor checked its own
+  if (cam && (photo.width != cam->width || photo.height != cam->height)) {
+    q.reason = "image is " + std::to_string(photo.width) + "x" + std::to_string(photo.height) +
+               " but the camera model is " + std::to_string(cam->width) + "x" +
+               std::to_string(cam->height);
+    return out;
+  }
+  BoardCornerFinder::Found found = finder_.find(photo, cam);
+  out.times.detect_s = found.detect_s;
+  q.tags_detected = found.tags_detected;
+  q.rejected_tags = std::move(found.rejected_tags);
+  const std::vector<Correspondence>& corr = found.corners;
+  auto t = Clock::now();
   const int usable = int(corr.size() / 4);
   auto too_few = [&](int n) {
     q.reason = "only " + std::to_string(n) + " usable tag" + (n == 1 ? "" : "s") + " of " +
@@ -198,7 +215,7 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
   if (usable < std::max(options_.min_tags, 2)) {
     too_few(usable);
     q.tags_used = usable;
-    out.times.refine_s = seconds_since(t);
+    out.times.refine_s = found.edges_s + seconds_since(t);
     return out;
   }
 
@@ -212,7 +229,7 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
   q.tags_used = int(used.size() / 4);
   if (q.tags_used < options_.min_tags) {
     too_few(q.tags_used);
-    out.times.refine_s = seconds_since(t);
+    out.times.refine_s = found.edges_s + seconds_since(t);
     return out;
   }
   Eigen::Matrix3d H = fit_homography_dlt(used, &q.condition);
@@ -221,7 +238,15 @@ RectifiedImage Rectifier::rectify(const Image& photo) {
   q.rms_px = reprojection_rms(H, cam, used);
   out.homography = H;
   out.corners = used;
-  out.times.refine_s = seconds_since(t);
+  if (cam && options_.measure_pose) {
+    try {
+      out.pose = refine_pose(pose_from_homography(H, cam->K()), used, *cam, options_.refine);
+      out.pose_rms_px = reprojection_rms(*out.pose, *cam, used);
+    } catch (const Error&) {  // a degenerate fit: no pose, the record says so (null)
+      out.pose.reset();
+    }
+  }
+  out.times.refine_s = found.edges_s + seconds_since(t);
 
   // Geometry of what was used: does it surround the sample, how much of the board does it span.
   std::vector<Vector2d> used_mm, all_mm;

@@ -27,6 +27,7 @@ struct RectifyOptions {
   bool predecimate = true;           // first look on our point-sampled image (fast; its corners
                                      // are coarse and need refine_corners)
   bool refine_homography = true;     // false: normalised DLT only
+  bool measure_pose = true;          // with a camera model: the board's pose (rectify/pose.hpp)
   double outlier_threshold_px = 3;   // tag consensus: all four corners within this
   int min_tags = 4;                  // fewer usable tags: rejected
   double max_rms_px = 0.5;           // larger corner RMS after refinement: rejected
@@ -61,26 +62,56 @@ struct RectifiedImage {
   ImageQuality quality;
   Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();  // board mm -> undistorted px
   std::vector<Correspondence> corners;                       // the ones used
+  // With a camera model and a fitted homography: the board's pose (sample frame -> camera) from
+  // the homography, refined over the corners used, and its corner RMS (distorted px).
+  std::optional<CameraPose> pose;
+  double pose_rms_px = 0;
   Image texture, mask;                                       // empty when rejected
   StageTimes times;
 };
 
-// Owns an apriltag detector: one per thread.
-class Rectifier {
+// The board's tag corners in one photo, measured as rectification measures them: detection, the
+// filter on ids and decodes, and the edge-refined sub-pixel corners. Shared by rectify and camera
+// calibration, so both see the same measurements. Owns an apriltag detector: one per thread.
+class BoardCornerFinder {
  public:
-  Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options);
-  // Never throws for what is in the photo: problems become a rejected verdict with its reason.
-  RectifiedImage rectify(const Image& photo);
-  const TextureFrame& frame() const { return frame_; }
+  // `options`: its detector, edges, refine_corners and predecimate fields are used.
+  BoardCornerFinder(const Board& board, const RectifyOptions& options);
+  struct Found {
+    int tags_detected = 0;
+    std::vector<TagNote> rejected_tags;
+    std::vector<Correspondence> corners;  // four per usable tag, in the board's corner order
+    double detect_s = 0, edges_s = 0;     // time in detection and in the edge refinement
+  };
+  // `camera` may be null (no lens model known: edges are fitted as straight lines in the image).
+  Found find(const Image& photo, const CameraModel* camera);
+  const Board& board() const { return board_; }
 
  private:
   std::vector<TagDetection> detect_board_tags(const Image& photo);
 
   Board board_;
+  RectifyOptions options_;
+  TagDetector detector_;
+};
+
+// Owns a BoardCornerFinder: one per thread.
+class Rectifier {
+ public:
+  Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options);
+  // Never throws for what is in the photo: problems become a rejected verdict with its reason.
+  RectifiedImage rectify(const Image& photo);
+  // The same for a photo taken by another camera of the rig: `camera` (may be null: no lens model)
+  // instead of the one given at construction.
+  RectifiedImage rectify(const Image& photo, const CameraModel* camera);
+  const TextureFrame& frame() const { return frame_; }
+
+ private:
+  Board board_;
   std::optional<CameraModel> camera_;
   TextureFrame frame_;
   RectifyOptions options_;
-  TagDetector detector_;
+  BoardCornerFinder finder_;
 };
 
 // Linear luminance (Rec. 709 weights) of pixel k of an RGB (or grey) image.

@@ -110,37 +110,31 @@ Image SampleSet::shade(const PointLight& light) const {
   return img;
 }
 
-namespace {
-// Undistorted normalised coordinates at every pixel centre, interpolated bilinearly for
-// sub-samples: the distortion is smooth, so this is exact to far below 1e-4 px, and it saves a
-// Newton solve per sub-sample.
-struct UndistortTable {
-  int w, h;
-  std::vector<Eigen::Vector2d> n;  // (w + 2) x (h + 2), one pixel of border
-  UndistortTable(const CameraModel& c, int threads) : w(c.width), h(c.height) {
-    n.resize(size_t(w + 2) * size_t(h + 2));
-    parallel_for(size_t(h + 2), threads, [&](size_t j) {
-      for (int i = 0; i < w + 2; ++i)
-        n[j * size_t(w + 2) + i] =
-            c.undistort(c.normalized_from_pixel(Eigen::Vector2d(i - 1, double(j) - 1)));
-    });
-  }
-  Eigen::Vector2d at(double px, double py) const {
-    const double gx = px + 1, gy = py + 1;
-    const int i = std::clamp(int(std::floor(gx)), 0, w), j = std::clamp(int(std::floor(gy)), 0, h);
-    const double tx = gx - i, ty = gy - j;
-    const size_t k = size_t(j) * (w + 2) + i;
-    return (n[k] * (1 - tx) + n[k + 1] * tx) * (1 - ty) +
-           (n[k + w + 2] * (1 - tx) + n[k + w + 3] * tx) * ty;
-  }
-};
-}  // namespace
+UndistortTable::UndistortTable(const CameraModel& c, int threads) : w_(c.width), h_(c.height) {
+  n_.resize(size_t(w_ + 2) * size_t(h_ + 2));
+  parallel_for(size_t(h_ + 2), threads, [&](size_t j) {
+    for (int i = 0; i < w_ + 2; ++i)
+      n_[j * size_t(w_ + 2) + i] = c.undistort(c.normalized_from_pixel(Eigen::Vector2d(i - 1, double(j) - 1)));
+  });
+}
+
+Eigen::Vector2d UndistortTable::at(double px, double py) const {
+  const double gx = px + 1, gy = py + 1;
+  const int i = std::clamp(int(std::floor(gx)), 0, w_), j = std::clamp(int(std::floor(gy)), 0, h_);
+  const double tx = gx - i, ty = gy - j;
+  const size_t k = size_t(j) * (w_ + 2) + i;
+  return (n_[k] * (1 - tx) + n_[k + 1] * tx) * (1 - ty) + (n_[k + w_ + 2] * (1 - tx) + n_[k + w_ + 3] * tx) * ty;
+}
 
 SampleSet camera_samples(const Scene& scene, const CameraModel& camera, const CameraPose& pose,
                          int supersampling, int threads) {
-  const UndistortTable table(camera, threads);
+  return camera_samples(scene, UndistortTable(camera, threads), pose, supersampling, threads);
+}
+
+SampleSet camera_samples(const Scene& scene, const UndistortTable& table, const CameraPose& pose,
+                         int supersampling, int threads) {
   const Eigen::Matrix3d Rt = pose.R.transpose();
-  return SampleSet(scene, pose.centre(), camera.width, camera.height, supersampling,
+  return SampleSet(scene, pose.centre(), table.width(), table.height(), supersampling,
                    [&](int x, int y, double sx, double sy) {
                      const Eigen::Vector2d n = table.at(x + sx, y + sy);
                      return Vector3d(Rt * Vector3d(n.x(), n.y(), 1.0));

@@ -55,8 +55,26 @@ class SampleSet {
   std::vector<MaterialSample> samples_;
 };
 
+// Undistorted normalised coordinates at every pixel centre of a camera, interpolated bilinearly
+// for sub-samples: the distortion is smooth, so this is exact to far below 1e-4 px, and it saves a
+// Newton solve per sub-sample. Building it costs one per pixel: keep it while the model stays.
+class UndistortTable {
+ public:
+  UndistortTable(const CameraModel& camera, int threads);
+  Eigen::Vector2d at(double px, double py) const;  // distorted pixel -> undistorted normalised
+  int width() const { return w_; }
+  int height() const { return h_; }
+
+ private:
+  int w_, h_;
+  std::vector<Eigen::Vector2d> n_;  // (w + 2) x (h + 2), one pixel of border
+};
+
 // The camera's view: sub-sample rays through the (distorted) pixel grid.
 SampleSet camera_samples(const Scene& scene, const CameraModel& camera, const CameraPose& pose,
+                         int supersampling, int threads);
+// The same with the camera's table built already (many poses of one camera).
+SampleSet camera_samples(const Scene& scene, const UndistortTable& table, const CameraPose& pose,
                          int supersampling, int threads);
 // The ideal rectified texture: rays from the camera centre through each texel's footprint on the
 // board plane, so it is exactly what a perfect rectification of a perfect photo would give.

@@ -5,6 +5,7 @@
 
 #include <Eigen/LU>
 
+#include "core/error.hpp"
 #include "core/parallel.hpp"
 
 namespace btfkit::sim {
@@ -21,6 +22,29 @@ float ShadowMap::at(double x, double y) const {
 
 Scene::Scene(Board board, MaterialField material, BoardAppearance appearance)
     : board_(std::move(board)), material_(std::move(material)), appearance_(appearance) {
+  if (board_.is_chessboard()) throw Error("scene: a chessboard has no sample window to show a material through");
+  place_tags();
+}
+
+Scene::Scene(Board board, BoardAppearance appearance) : board_(std::move(board)), appearance_(appearance) {
+  board_.validate();
+  if (!board_.is_chessboard()) {
+    place_tags();
+    return;
+  }
+  const Chessboard& c = *board_.chessboard;
+  // The squares span [-s, columns s] x [-s, rows s]; the paper margin is at least one square.
+  const double margin = std::max(appearance_.board_margin_mm, c.square_mm);
+  board_lo_ = Eigen::Vector2d(-c.square_mm, -c.square_mm).array() - margin;
+  board_hi_ = Eigen::Vector2d(c.columns * c.square_mm, c.rows * c.square_mm).array() + margin;
+}
+
+const MaterialField& Scene::material() const {
+  if (!material_) throw Error("scene: a target without a window has no material");
+  return *material_;
+}
+
+void Scene::place_tags() {
   board_lo_ = {board_.sample.x0, board_.sample.y0};
   board_hi_ = {board_.sample.x1, board_.sample.y1};
   for (const auto& t : board_.tags) {
@@ -51,6 +75,13 @@ Scene::Scene(Board board, MaterialField material, BoardAppearance appearance)
 float Scene::board_reflectance(double x, double y) const {
   if (x < board_lo_.x() || y < board_lo_.y() || x > board_hi_.x() || y > board_hi_.y())
     return appearance_.table;
+  if (board_.chessboard) {
+    const Chessboard& c = *board_.chessboard;
+    // Square (a, b), 0 <= a <= columns, 0 <= b <= rows, covers [(a-1) s, a s] x [(b-1) s, b s].
+    const double a = std::floor(x / c.square_mm) + 1, b = std::floor(y / c.square_mm) + 1;
+    if (a < 0 || b < 0 || a > c.columns || b > c.rows) return appearance_.paper;
+    return (int(a) + int(b)) % 2 == 0 ? appearance_.ink : appearance_.paper;
+  }
   for (const auto& t : tags_) {
     if (x < t.lo.x() || y < t.lo.y() || x > t.hi.x() || y > t.hi.y()) continue;
     const Eigen::Vector2d uv = t.mm_to_tag * (Eigen::Vector2d(x, y) - t.centre);
@@ -72,13 +103,13 @@ std::optional<Scene::Hit> Scene::trace(const Eigen::Vector3d& origin,
   if (!in_window(p0.x(), p0.y())) return Hit{p0, false};
   // March below the window until the ray is under the height field, then bisect. Steps are one
   // grid spacing horizontally: the field is bilinear between grid points.
-  const double t_end = t0 + material_.min_height() / dir.z();
+  const double t_end = t0 + material_->min_height() / dir.z();
   const double horizontal = std::hypot(dir.x(), dir.y());
-  const int steps = std::max(1, int(std::ceil((t_end - t0) * horizontal / material_.spacing())));
+  const int steps = std::max(1, int(std::ceil((t_end - t0) * horizontal / material_->spacing())));
   const double dt = (t_end - t0) / steps;
   auto below = [&](double t) {
     const Eigen::Vector3d p = origin + t * dir;
-    return p.z() <= material_.height(p.x(), p.y());
+    return p.z() <= material_->height(p.x(), p.y());
   };
   double lo = t0, hi = t_end;
   for (int k = 1; k <= steps; ++k) {
@@ -97,7 +128,7 @@ std::optional<Scene::Hit> Scene::trace(const Eigen::Vector3d& origin,
 }
 
 ShadowMap Scene::shadow_map(const Eigen::Vector3d& light_pos, double spacing_mm, int threads) const {
-  const MaterialField& m = material_;
+  const MaterialField& m = material();
   ShadowMap s;
   s.x0 = m.x0();
   s.y0 = m.y0();

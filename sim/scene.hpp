@@ -1,7 +1,8 @@
 #pragma once
 // What the simulated camera looks at: the fiducial board (a thin printed sheet in the plane z = 0
-// with a window over the sample) lying on a procedural material. Geometry queries only; shading
-// is in sim/render.hpp.
+// with a window over the sample) lying on a procedural material, or a calibration target (a sheet
+// without a window: a chessboard or a grid of tags). Geometry queries only; shading is in
+// sim/render.hpp.
 #include <optional>
 #include <vector>
 
@@ -17,7 +18,8 @@ struct BoardAppearance {
   float paper = 0.85f;           // diffuse reflectance of the white print
   float ink = 0.04f;             // of the black print
   float table = 0.12f;           // beyond the board's edge
-  double board_margin_mm = 10;   // paper beyond the outermost tags
+  double board_margin_mm = 10;   // paper beyond the outermost tags (or squares: at least one
+                                 // square of a chessboard, the quiet zone its detectors need)
 };
 
 // Visibility of a light from the material surface, on a grid (1 lit, 0 shadowed), bilinear.
@@ -30,13 +32,23 @@ struct ShadowMap {
 
 class Scene {
  public:
+  // A fiducial board with the material seen through its sample window.
   Scene(Board board, MaterialField material, BoardAppearance appearance = {});
+  // A sheet without a window (calibration targets): printed paper over the sample rectangle too,
+  // no material anywhere. A chessboard Board is only rendered this way.
+  explicit Scene(Board board, BoardAppearance appearance = {});
 
   const Board& board() const { return board_; }
-  const MaterialField& material() const { return material_; }
-  bool in_window(double x, double y) const { return board_.sample.contains(x, y); }
+  bool has_window() const { return material_.has_value(); }
+  const MaterialField& material() const;  // throws btfkit::Error for a scene without a window
+  bool in_window(double x, double y) const { return material_ && board_.sample.contains(x, y); }
+  // The printed sheet's extent in the board frame (mm): the pattern and its paper margin.
+  RectMm sheet() const { return {board_lo_.x(), board_lo_.y(), board_hi_.x(), board_hi_.y()}; }
 
-  // Diffuse reflectance of the sheet at (x, y, 0): tag ink, paper, or the table.
+  // Diffuse reflectance of the sheet at (x, y, 0): tag ink, paper, or the table. A chessboard's
+  // (columns + 1) x (rows + 1) squares have their edges on the multiples of square_mm, so its
+  // inner corners are exactly at Chessboard::corner_mm; the square in the corner at (-square,
+  // -square) is black (docs/sim.md: which corner OpenCV reports first).
   float board_reflectance(double x, double y) const;
 
   // A ray from `origin` (above the plane) along `dir` (dir.z < 0): the point it meets, on the
@@ -57,8 +69,9 @@ class Scene {
     Eigen::Matrix2d mm_to_tag;  // inverse of the affine tag -> mm map
     Eigen::Vector2d lo, hi;     // bounding box of the whole bitmap
   };
+  void place_tags();
   Board board_;
-  MaterialField material_;
+  std::optional<MaterialField> material_;
   BoardAppearance appearance_;
   std::vector<PlacedTag> tags_;
   Eigen::Vector2d board_lo_, board_hi_;

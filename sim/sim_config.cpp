@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
+#include "sim/config_fields.hpp"
+#include "sim/random.hpp"
 
 namespace btfkit::sim {
 using nlohmann::json;
@@ -20,6 +22,22 @@ CameraModel SimCameraConfig::model() const {
   return m;
 }
 
+CameraModel SimCameraConfig::model_of(int index, std::uint64_t seed) const {
+  CameraModel m = model();
+  if (!variation.any()) return m;
+  const std::uint64_t key = hash_combine(seed, 0xCA3E0000ull + std::uint64_t(index));
+  auto draw = [&](int k) { return standard_normal(hash_combine(key, std::uint64_t(k))); };
+  m.fx *= 1 + variation.focal_fraction * draw(1);
+  m.fy *= 1 + variation.focal_fraction * draw(2);
+  m.cx += variation.principal_px * draw(3);
+  m.cy += variation.principal_px * draw(4);
+  m.distortion.k1 += variation.k1 * draw(5);
+  m.distortion.k2 += variation.k2 * draw(6);
+  m.distortion.p1 += variation.p * draw(7);
+  m.distortion.p2 += variation.p * draw(8);
+  return m;
+}
+
 std::vector<Eigen::Vector3d> SimDirectionsConfig::directions() const {
   return ring_directions(rings.empty() ? auto_rings(count, theta_max_deg) : rings);
 }
@@ -31,6 +49,9 @@ void SimConfig::validate() const {
   if (camera.blur_sigma_px < 0) throw Error("sim config: camera.blur_sigma_px must be >= 0");
   if (!(camera.distance_mm > 0)) throw Error("sim config: camera.distance_mm must be positive");
   if (camera.frame_rate_hz < 0) throw Error("sim config: camera.frame_rate_hz must be >= 0");
+  const SimCameraVariation& v = camera.variation;
+  if (!(v.focal_fraction >= 0 && v.focal_fraction < 0.2 && v.principal_px >= 0 && v.k1 >= 0 && v.k2 >= 0 && v.p >= 0))
+    throw Error("sim config: camera.variation fields must be >= 0 (focal_fraction < 0.2)");
   sensor.validate();
   if (views.rings.empty() && views.count < 1) throw Error("sim config: views.count must be >= 1");
   if (dome.layout.rings.empty() && dome.layout.count < 1)
@@ -47,6 +68,7 @@ void SimConfig::validate() const {
   if (!known) throw Error("sim config: unknown material '" + material.name + "' (built in: pebbles, coins, cloth)");
   views.directions();
   dome.layout.directions();
+  if (calibration) calibration->validate();
 }
 
 long SimConfig::frame_count() const {
@@ -63,48 +85,12 @@ json rings_json(const std::vector<RingSpec>& rings) {
   return a;
 }
 
-// Reads known keys of one object; anything else is reported.
-class Fields {
- public:
-  Fields(const json& j, std::string where) : j_(j), where_(std::move(where)) {
-    if (!j.is_object()) throw Error("sim config: " + where_ + " must be an object");
-  }
-  ~Fields() noexcept(false) {
-    if (std::uncaught_exceptions()) return;
-    for (auto it = j_.begin(); it != j_.end(); ++it)
-      if (!used_.count(it.key()))
-        throw Error("sim config: unknown field '" + prefix() + it.key() + "'");
-  }
-  template <typename T>
-  void get(const char* key, T& out) {
-    used_.insert(key);
-    auto it = j_.find(key);
-    if (it == j_.end()) return;
-    try {
-      out = it->get<T>();
-    } catch (const json::exception& e) {
-      throw Error("sim config: field '" + prefix() + key + "': " + e.what());
-    }
-  }
-  const json* child(const char* key) {
-    used_.insert(key);
-    auto it = j_.find(key);
-    return it == j_.end() ? nullptr : &*it;
-  }
-  std::string prefix() const { return where_.empty() ? "" : where_ + "."; }
-
- private:
-  const json& j_;
-  std::string where_;
-  std::set<std::string> used_;
-};
-
 void read_rings(const json& a, std::vector<RingSpec>& rings, const std::string& where) {
   if (!a.is_array()) throw Error("sim config: " + where + " must be an array");
   rings.clear();
   for (size_t i = 0; i < a.size(); ++i) {
     RingSpec r;
-    Fields f(a[i], where + "[" + std::to_string(i) + "]");
+    ConfigFields f(a[i], where + "[" + std::to_string(i) + "]");
     f.get("theta_deg", r.theta_deg);
     f.get("count", r.count);
     f.get("phi_offset_deg", r.phi_offset_deg);
@@ -112,7 +98,7 @@ void read_rings(const json& a, std::vector<RingSpec>& rings, const std::string& 
   }
 }
 
-void read_directions(Fields& f, SimDirectionsConfig& d, const std::string& where) {
+void read_directions(ConfigFields& f, SimDirectionsConfig& d, const std::string& where) {
   f.get("count", d.count);
   f.get("theta_max_deg", d.theta_max_deg);
   if (const json* r = f.child("rings")) read_rings(*r, d.rings, where + ".rings");
@@ -137,7 +123,10 @@ void to_json(json& j, const SimConfig& c) {
                                    {"p2", cam.distortion.p2}}},
                    {"supersampling", cam.supersampling}, {"blur_sigma_px", cam.blur_sigma_px},
                    {"distance_mm", cam.distance_mm}, {"pose_jitter_mm", cam.pose_jitter_mm},
-                   {"pose_jitter_deg", cam.pose_jitter_deg}, {"frame_rate_hz", cam.frame_rate_hz}}},
+                   {"pose_jitter_deg", cam.pose_jitter_deg}, {"frame_rate_hz", cam.frame_rate_hz},
+                   {"variation", {{"focal_fraction", cam.variation.focal_fraction},
+                                  {"principal_px", cam.variation.principal_px}, {"k1", cam.variation.k1},
+                                  {"k2", cam.variation.k2}, {"p", cam.variation.p}}}}},
        {"sensor", {{"exposure_us", s.exposure_us}, {"gain", s.gain}, {"full_well_e", s.full_well_e},
                    {"read_noise_e", s.read_noise_e}, {"e_per_radiance_s", s.e_per_radiance_s},
                    {"noise", s.noise}, {"bit_depth", s.bit_depth},
@@ -153,10 +142,11 @@ void to_json(json& j, const SimConfig& c) {
                   {"gap_mm", b.gap_mm}, {"min_pitch_mm", b.min_pitch_mm}, {"first_id", b.first_id}}},
        {"truth", {{"texels_per_mm", c.truth_texels_per_mm}, {"supersampling", c.truth_supersampling}}},
        {"shadow_spacing_mm", c.shadow_spacing_mm}};
+  if (c.calibration) j["calibration"] = *c.calibration;
 }
 
 void update_from_json(SimConfig& c, const json& j) {
-  Fields top(j, "");
+  ConfigFields top(j, "");
   top.get("rig_name", c.rig_name);
   top.get("seed", c.seed);
   top.get("threads", c.threads);
@@ -166,7 +156,7 @@ void update_from_json(SimConfig& c, const json& j) {
     if (m->is_string()) {
       c.material.name = m->get<std::string>();
     } else {
-      Fields f(*m, "material");
+      ConfigFields f(*m, "material");
       f.get("name", c.material.name);
       f.get("seed", c.material.seed);
       f.get("spacing_mm", c.material.spacing_mm);
@@ -175,7 +165,7 @@ void update_from_json(SimConfig& c, const json& j) {
     }
   }
   if (const json* cj = top.child("camera")) {
-    Fields f(*cj, "camera");
+    ConfigFields f(*cj, "camera");
     auto& cam = c.camera;
     f.get("width", cam.width);
     f.get("height", cam.height);
@@ -188,8 +178,16 @@ void update_from_json(SimConfig& c, const json& j) {
     f.get("pose_jitter_mm", cam.pose_jitter_mm);
     f.get("pose_jitter_deg", cam.pose_jitter_deg);
     f.get("frame_rate_hz", cam.frame_rate_hz);
+    if (const json* v = f.child("variation")) {
+      ConfigFields g(*v, "camera.variation");
+      g.get("focal_fraction", cam.variation.focal_fraction);
+      g.get("principal_px", cam.variation.principal_px);
+      g.get("k1", cam.variation.k1);
+      g.get("k2", cam.variation.k2);
+      g.get("p", cam.variation.p);
+    }
     if (const json* d = f.child("distortion")) {
-      Fields g(*d, "camera.distortion");
+      ConfigFields g(*d, "camera.distortion");
       g.get("k1", cam.distortion.k1);
       g.get("k2", cam.distortion.k2);
       g.get("k3", cam.distortion.k3);
@@ -198,7 +196,7 @@ void update_from_json(SimConfig& c, const json& j) {
     }
   }
   if (const json* sj = top.child("sensor")) {
-    Fields f(*sj, "sensor");
+    ConfigFields f(*sj, "sensor");
     auto& s = c.sensor;
     f.get("exposure_us", s.exposure_us);
     f.get("gain", s.gain);
@@ -214,17 +212,17 @@ void update_from_json(SimConfig& c, const json& j) {
     s.transfer = transfer == "srgb" ? Transfer::SRGB : Transfer::Linear;
   }
   if (const json* vj = top.child("views")) {
-    Fields f(*vj, "views");
+    ConfigFields f(*vj, "views");
     read_directions(f, c.views, "views");
   }
   if (const json* lj = top.child("lights")) {
-    Fields f(*lj, "lights");
+    ConfigFields f(*lj, "lights");
     read_directions(f, c.dome.layout, "lights");
     f.get("radius_mm", c.dome.radius_mm);
     f.get("intensity", c.dome.intensity);
   }
   if (const json* bj = top.child("board")) {
-    Fields f(*bj, "board");
+    ConfigFields f(*bj, "board");
     auto& b = c.board;
     f.get("family", b.family);
     f.get("sample_width_mm", b.sample_width_mm);
@@ -234,8 +232,12 @@ void update_from_json(SimConfig& c, const json& j) {
     f.get("min_pitch_mm", b.min_pitch_mm);
     f.get("first_id", b.first_id);
   }
+  if (const json* cj = top.child("calibration")) {
+    if (!c.calibration) c.calibration.emplace();
+    update_from_json(*c.calibration, *cj);
+  }
   if (const json* tj = top.child("truth")) {
-    Fields f(*tj, "truth");
+    ConfigFields f(*tj, "truth");
     f.get("texels_per_mm", c.truth_texels_per_mm);
     f.get("supersampling", c.truth_supersampling);
   }

@@ -3,6 +3,7 @@
 // (`btfkit sim --config FILE`, documented in docs/sim.md) uses the same names; a field left out
 // keeps its default, an unknown field is an error (it is usually a typo).
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,11 +11,22 @@
 
 #include "core/board.hpp"
 #include "core/camera_model.hpp"
+#include "sim/calibration_config.hpp"
 #include "sim/hemisphere.hpp"
 #include "sim/material.hpp"
 #include "sim/sensor.hpp"
 
 namespace btfkit::sim {
+
+// How much the rig's cameras differ from each other (1 sigma, per camera, drawn from the seed):
+// real cameras of one model never share a calibration. All 0: identical cameras.
+struct SimCameraVariation {
+  double focal_fraction = 0;  // relative spread of fx and fy (drawn separately)
+  double principal_px = 0;    // of cx and cy
+  double k1 = 0, k2 = 0;      // absolute spread of the radial coefficients
+  double p = 0;               // of p1 and p2
+  bool any() const { return focal_fraction != 0 || principal_px != 0 || k1 != 0 || k2 != 0 || p != 0; }
+};
 
 struct SimCameraConfig {
   int width = 640, height = 480;
@@ -27,8 +39,11 @@ struct SimCameraConfig {
   double pose_jitter_mm = 0.5;   // true pose differs from the nominal one by about this much
   double pose_jitter_deg = 0.3;  // and this much rotation
   double frame_rate_hz = 0;      // > 0: frames come at this rate, as from a streaming camera
+  SimCameraVariation variation;  // cameras that differ
 
   CameraModel model() const;  // intrinsics with the defaults resolved
+  // The true model of camera `index` of the rig: model() varied by `variation` (keyed by `seed`).
+  CameraModel model_of(int index, std::uint64_t seed) const;
 };
 
 struct SimDirectionsConfig {
@@ -58,6 +73,9 @@ struct SimConfig {
   double truth_texels_per_mm = 4;  // ideal texture density
   int truth_supersampling = 4;
   double shadow_spacing_mm = 0.1;  // grid of the per-light visibility maps
+  // Set: `btfkit sim` makes a calibration capture (sim/calibration_capture.hpp) with this camera
+  // and sensor instead of a capture session; views, lights and the turntable are not used.
+  std::optional<CalibrationCaptureConfig> calibration;
 
   void validate() const;  // throws btfkit::Error naming the bad field
   long frame_count() const;

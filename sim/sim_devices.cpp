@@ -16,7 +16,17 @@ SimCamera::SimCamera(CameraModel model, SensorConfig sensor, int supersampling,
 void SimCamera::set_pose(const Scene& scene, const CameraPose& pose) {
   pose_ = pose;
   view_.reset();  // free the previous view before tracing the next
-  view_.emplace(camera_samples(scene, model_, pose, supersampling_, threads_));
+  if (!rays_) rays_.emplace(model_, threads_);
+  view_.emplace(camera_samples(scene, *rays_, pose, supersampling_, threads_));
+}
+
+void SimCamera::set_model(CameraModel model) {
+  model.validate();
+  if (model.width != model_.width || model.height != model_.height)
+    throw Error("simulated camera: a rig's cameras share one image size");
+  model_ = std::move(model);
+  rays_.reset();
+  view_.reset();
 }
 
 Image SimCamera::capture(const std::optional<PointLight>& light, std::uint64_t seed) const {

@@ -31,6 +31,8 @@ class SimCamera {
 
   // Places the camera (true pose, sample frame); traces the view once for all lights.
   void set_pose(const Scene& scene, const CameraPose& pose);
+  // Another camera of the rig (its own intrinsics, same image size): set_pose again before capture.
+  void set_model(CameraModel model);
   const CameraPose& pose() const { return pose_; }
   // One frame of linear values in [0, 1] (see sim/sensor.hpp); no light = a dark frame.
   // Deterministic in `seed`; safe to call from several threads after set_pose.
@@ -42,6 +44,7 @@ class SimCamera {
   int supersampling_, threads_;
   double blur_sigma_px_;
   CameraPose pose_;
+  std::optional<UndistortTable> rays_;  // of model_, built at the first set_pose
   std::optional<SampleSet> view_;
 };
 

@@ -91,10 +91,14 @@ SimRig::SimRig(const SimConfig& config, SimFaults faults)
   const Board board = make_ring_board(config_.board);
   scene_ = std::make_unique<Scene>(board, make_material(config_.material, board.sample));
   const std::vector<Vector3d> view_dirs = config_.views.directions();
-  for (int i = 0; i < int(view_dirs.size()); ++i) cameras_.push_back(std::make_unique<SimRigCamera>(*this, i));
+  for (int i = 0; i < int(view_dirs.size()); ++i) {
+    cameras_.push_back(std::make_unique<SimRigCamera>(*this, i));
+    true_models_.push_back(config_.camera.model_of(i, config_.seed));
+  }
   header_.rig_name = config_.rig_name;
-  for (const auto& c : cameras_)
-    header_.cameras.push_back({c->id(), renderer_.model(), config_.sensor.bit_depth, config_.sensor.transfer, 3});
+  // The header holds each camera's true model, as the rig file of a calibrated rig would.
+  for (size_t i = 0; i < cameras_.size(); ++i)
+    header_.cameras.push_back({cameras_[i]->id(), true_models_[i], config_.sensor.bit_depth, config_.sensor.transfer, 3});
   for (int i = 0; i < dome_.size(); ++i) header_.lights.push_back({i, dome_.label(i), dome_.position(i)});
   for (double deg : config_.turntable_deg)
     for (size_t d = 0; d < view_dirs.size(); ++d) {
@@ -150,6 +154,7 @@ const ShadowMap& SimRig::shadows(int angle, int led) {
 Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
   const int view = view_index(cam);
   if (view != traced_view_) {
+    renderer_.set_model(true_models_[size_t(cam)]);
     renderer_.set_pose(*scene_, true_poses_[size_t(view)]);
     traced_view_ = view;
   }
@@ -174,7 +179,9 @@ Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
 TruthHeader SimRig::truth_header() const {
   TruthHeader t;
   t.texture = {scene_->board().sample, config_.truth_texels_per_mm};
-  t.camera = renderer_.model();
+  t.camera = true_models_.front();
+  if (config_.camera.variation.any())
+    for (size_t i = 0; i < cameras_.size(); ++i) t.cameras[cameras_[i]->id()] = true_models_[i];
   t.material = config_.material.name;
   t.extra = {{"value_per_radiance", config_.sensor.value_per_radiance()}};
   return t;
@@ -205,7 +212,7 @@ void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
   }
   FrameTruth t;
   t.frame = r.frame;
-  t.homography = plane_homography(renderer_.model(), pose);
+  t.homography = plane_homography(true_models_.at(size_t(camera_of_view(r.view))), pose);
   t.pose = pose;
   t.light_pos_mm = r.light_pos_mm;
   t.light_dir = r.light_dir;

@@ -85,6 +85,8 @@ class SimRig {
   std::unique_ptr<Scene> scene_;
   SessionHeader header_;
   std::vector<CameraPose> true_poses_;  // per view
+  std::vector<CameraModel> true_models_;  // per camera
+  int camera_of_view(int view) const { return view % int(cameras_.size()); }
   SimDome dome_;
   SimTurntable turntable_;
   std::vector<std::unique_ptr<SimRigCamera>> cameras_;

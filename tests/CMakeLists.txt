@@ -22,6 +22,7 @@ btfkit_test_suite(core DEPS btfkit_core)
 btfkit_test_suite(sim DEPS btfkit_sim btfkit_core)
 btfkit_test_suite(model DEPS btfkit_model btfkit_sim btfkit_core)
 btfkit_test_suite(rectify DEPS btfkit_rectify btfkit_sim btfkit_core)
+btfkit_test_suite(calibration DEPS btfkit_calibration btfkit_sim btfkit_core)
 btfkit_test_suite(acquisition DEPS btfkit_acquisition btfkit_core)
 btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_core nlohmann_json::nlohmann_json)
 

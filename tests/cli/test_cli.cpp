@@ -216,7 +216,19 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
     const auto jn = nlohmann::json::parse(novel.out)["novel_directions"];
     CHECK(jn["images"] == 2);
     CHECK(jn["clamped"] == 0);
-    CHECK(jn["per_image"][0]["view_dir"][2].get<double>() == Approx(std::cos(20 * M_PI / 180)).margin(1e-6));
+    // Its one view: measured (the default) within 0.05 degrees of the simulator's true direction,
+    // which the rig's jitter moved off the nominal 20 degrees; --directions nominal gives those.
+    std::ifstream truth_frames(fs::path(ns) / "truth" / "frames.jsonl");
+    std::string first_truth;
+    std::getline(truth_frames, first_truth);
+    const auto true_dir = nlohmann::json::parse(first_truth)["view_dir"];
+    double dot = 0;
+    for (int k = 0; k < 3; ++k) dot += jn["per_image"][0]["view_dir"][k].get<double>() * true_dir[k].get<double>();
+    CHECK(std::acos(std::min(1.0, dot)) * 180 / M_PI < 0.05);
+    const Result nominal = run("eval " + m + " " + r + " --json --holdout 0 --directions nominal --novel " + nr, dir.path);
+    REQUIRE(nominal.code == 0);
+    CHECK(nlohmann::json::parse(nominal.out)["novel_directions"]["per_image"][0]["view_dir"][2].get<double>() ==
+          Approx(std::cos(20 * M_PI / 180)).margin(1e-6));
     CHECK(jn["rmse"].get<double>() > 0);
     CHECK(jn["rmse"].get<double>() < 0.2);
     const Result text = run("eval " + m + " " + r + " --holdout 0 --novel " + nr, dir.path);

@@ -190,7 +190,7 @@ TEST_CASE("batch over a folder: a corrupt file is rejected, the rest go on, a re
   h.source = (dir.path / "photos").string();
   h.board = s.session.board;
   h.texture = s.truth.header.texture;
-  h.camera = s.session.header.cameras[0].model;
+  h.cameras["camera"] = s.session.header.cameras[0].model;
   const auto inputs = inputs_from_images((dir.path / "photos").string());
   REQUIRE(inputs.size() == 3);
   BatchOptions b;
