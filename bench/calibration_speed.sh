@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Camera calibration time and peak memory for 20 photos (corner detection twice, the bundle
 # adjustment, the covariance, cross-validation and OpenCV's calibrateCamera included), at
-# 1280x960 (examples/sim/calibration.json) and at 4000x3000 (the same capture scaled to 12 MP),
-# with 2 threads and with 1.
+# 1280x960 (examples/sim/calibration.json, an AprilTag grid, and calibration-chessboard.json) and
+# at 4000x3000 (the tag grid capture scaled to 12 MP), with 2 threads and with 1.
 #   bench/calibration_speed.sh [build-dir] [scratch-dir]
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -17,7 +17,7 @@ c = json.load(open(sys.argv[1]))
 c["camera"].update(width=4000, height=3000, focal_px=c["camera"]["focal_px"] * 3.125)
 json.dump(c, open(sys.argv[2], "w"), indent=1)
 PY
-for set in calibration calibration-12mp; do
+for set in calibration calibration-chessboard calibration-12mp; do
   config="$root/examples/sim/$set.json"
   [[ -f "$config" ]] || config="$scratch/$set.json"
   if [[ ! -f "$scratch/$set/truth.json" ]]; then

@@ -9,6 +9,18 @@
 namespace btfkit::rectify {
 namespace {
 
+// Normalised image coordinates -> distorted pixel through the whole camera model.
+template <typename T>
+void normalized_to_pixel(const CameraModel& camera, const T& x, const T& y, T& u, T& v) {
+  const auto coefficients = camera.distortion.opencv_order();
+  T d[8];
+  for (int k = 0; k < 8; ++k) d[k] = T(coefficients[size_t(k)]);
+  T xd, yd;
+  distort_normalized(d, x, y, xd, yd);
+  u = xd * T(camera.fx) + T(camera.cx);
+  v = yd * T(camera.fy) + T(camera.cy);
+}
+
 // Residual of one board point: its projection through H (8 parameters, H(2,2) = 1) and the lens
 // distortion, minus the measured distorted pixel.
 struct ReprojectionCost {
@@ -22,16 +34,8 @@ struct ReprojectionCost {
     const T w = h[6] * X + h[7] * Y + T(1);
     T u = (h[0] * X + h[1] * Y + h[2]) / w;
     T v = (h[3] * X + h[4] * Y + h[5]) / w;
-    if (camera && !camera->distortion.is_zero()) {
-      const auto coefficients = camera->distortion.opencv_order();
-      T d[8];
-      for (int k = 0; k < 8; ++k) d[k] = T(coefficients[size_t(k)]);
-      const T x = (u - T(camera->cx)) / T(camera->fx), y = (v - T(camera->cy)) / T(camera->fy);
-      T xd, yd;
-      distort_normalized(d, x, y, xd, yd);
-      u = xd * T(camera->fx) + T(camera->cx);
-      v = yd * T(camera->fy) + T(camera->cy);
-    }
+    if (camera && !camera->distortion.is_zero())
+      normalized_to_pixel(*camera, (u - T(camera->cx)) / T(camera->fx), (v - T(camera->cy)) / T(camera->fy), u, v);
     r[0] = (u - T(pixel.x())) * T(inv_sigma);
     r[1] = (v - T(pixel.y())) * T(inv_sigma);
     return true;
@@ -51,14 +55,10 @@ struct PoseReprojectionCost {
     T P[3];
     ceres::AngleAxisRotatePoint(a, X, P);
     for (int k = 0; k < 3; ++k) P[k] += a[3 + k];
-    const T x = P[0] / P[2], y = P[1] / P[2];
-    const auto coefficients = camera->distortion.opencv_order();
-    T d[8];
-    for (int k = 0; k < 8; ++k) d[k] = T(coefficients[size_t(k)]);
-    T xd, yd;
-    distort_normalized(d, x, y, xd, yd);
-    r[0] = (xd * T(camera->fx) + T(camera->cx) - T(pixel.x())) * T(inv_sigma);
-    r[1] = (yd * T(camera->fy) + T(camera->cy) - T(pixel.y())) * T(inv_sigma);
+    T u, v;
+    normalized_to_pixel(*camera, P[0] / P[2], P[1] / P[2], u, v);
+    r[0] = (u - T(pixel.x())) * T(inv_sigma);
+    r[1] = (v - T(pixel.y())) * T(inv_sigma);
     return true;
   }
 };

@@ -7,7 +7,14 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/build.sh" btfkit
 out=${BTFKIT_DEMO_DIR:-$root/demo}
 btfkit="$root/build/btfkit"
-rm -rf "$out/session" "$out/rectified" "$out/model.btfm" "$out/novel-session" "$out/novel-rectified"
+rm -rf "$out/calibration" "$out/camera.json" "$out/camera.residuals.svg" "$out/session" "$out/rectified" \
+  "$out/model.btfm" "$out/novel-session" "$out/novel-rectified"
+# Calibrating a camera: 20 simulated photos of an AprilTag grid through a lens with k1 = -0.25,
+# then btfkit's calibration with its uncertainty, cross-validation and OpenCV's answer beside it
+# (the truth is in demo/calibration/truth.json).
+"$btfkit" sim --config "$root/examples/sim/calibration.json" --out "$out/calibration" -q
+"$btfkit" calibrate camera --images "$out/calibration/photos" --board "$out/calibration/board.json" \
+  --out "$out/camera.json" -q
 "$btfkit" capture --rig "$root/examples/rigs/sim-rig.json" --out "$out/session"
 "$btfkit" info "$out/session"
 "$btfkit" rectify "$out/session" --out "$out/rectified"

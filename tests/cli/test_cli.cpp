@@ -1,7 +1,5 @@
 // The btfkit command as a user meets it: help, one-line errors, exit codes, and nothing damaged
 // by a command that fails.
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -10,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/image.hpp"
+#include "support/run_btfkit.hpp"
 #include "support/temp_dir.hpp"
 #include "support/zip_writer.hpp"
 
@@ -19,17 +18,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result run(const std::string& args, const fs::path& scratch) {
-  const fs::path out = scratch / "stdout.txt", err = scratch / "stderr.txt";
-  const std::string cmd = std::string(BTFKIT_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, btfkit::test::slurp(out), btfkit::test::slurp(err)};
-}
+using Result = btfkit::test::CommandResult;
+Result run(const std::string& args, const fs::path& scratch) { return btfkit::test::run_btfkit(args, scratch); }
 
 const char* kSmall = "--views 2 --lights 2 --width 200 --height 150 --supersampling 2 --texels-per-mm 1 -q";
 
@@ -37,7 +27,8 @@ const char* kSmall = "--views 2 --lights 2 --width 200 --height 150 --supersampl
 
 TEST_CASE("every command has --help", "[cli]") {
   btfkit::test::TempDir dir("cli-help");
-  for (const char* cmd : {"", "sim", "capture", "devices", "dome", "dome test", "dome off", "rectify", "build", "synth", "eval", "info"}) {
+  for (const char* cmd : {"", "sim", "capture", "devices", "dome", "dome test", "dome off", "calibrate",
+                          "calibrate camera", "rectify", "build", "synth", "eval", "info"}) {
     const Result r = run(std::string(cmd) + " --help", dir.path);
     INFO(cmd);
     CHECK(r.code == 0);

@@ -2,8 +2,6 @@
 // a user meets them: the set names every camera and each record its camera, a direction off the
 // rig file is flagged, the model built from measured directions predicts a second capture better
 // than one built from the nominal directions, and sets written before all this still read.
-#include <sys/wait.h>
-
 #include <cmath>
 #include <fstream>
 
@@ -11,6 +9,7 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "support/run_btfkit.hpp"
 #include "support/temp_dir.hpp"
 
 using Catch::Matchers::Contains;
@@ -19,17 +18,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result run(const std::string& args, const fs::path& scratch) {
-  const fs::path out = scratch / "stdout.txt", err = scratch / "stderr.txt";
-  const std::string cmd = std::string(BTFKIT_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
-  const int status = std::system(cmd.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, btfkit::test::slurp(out), btfkit::test::slurp(err)};
-}
+using Result = btfkit::test::CommandResult;
+Result run(const std::string& args, const fs::path& scratch) { return btfkit::test::run_btfkit(args, scratch); }
 
 std::vector<json> read_jsonl(const fs::path& p) {
   std::vector<json> out;

@@ -1,9 +1,6 @@
 // The simulator's ground-truth homography against a real AprilTag detector: every board tag
 // corner, mapped through H and the lens distortion, must land where the detector finds the
 // rendered corner.
-#include <apriltag.h>
-#include <tag36h11.h>
-
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -16,6 +13,7 @@
 #include "core/session.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
+#include "support/tag_detection.hpp"
 
 using namespace btfkit;
 
@@ -45,41 +43,17 @@ struct CornerErrors {
 // Detects tags in a frame (linear values scaled to 8 bits: no tone curve, so blurred edges keep
 // their linear midpoint) and compares each corner with the ground truth.
 CornerErrors compare_frame(const Session& s, const GroundTruth& truth, const FrameRecord& rec) {
-  const Image img = load_image(s.dir / rec.file);
-  image_u8_t* grey = image_u8_create(uint32_t(img.width), uint32_t(img.height));
-  float peak = 1e-6f;
-  for (float v : img.pixels) peak = std::max(peak, v);
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x) {
-      const float lum = (img.at(x, y, 0) + img.at(x, y, 1) + img.at(x, y, 2)) / 3;
-      grey->buf[y * grey->stride + x] = uint8_t(std::lround(std::clamp(lum / peak, 0.0f, 1.0f) * 255));
-    }
-  apriltag_family_t* fam = tag36h11_create();
-  apriltag_detector_t* det = apriltag_detector_create();
-  apriltag_detector_add_family(det, fam);
-  det->quad_decimate = 1;
-  det->refine_edges = 1;
-  zarray_t* found = apriltag_detector_detect(det, grey);
-
   CornerErrors out;
-  for (int i = 0; i < zarray_size(found); ++i) {
-    apriltag_detection_t* d;
-    zarray_get(found, i, &d);
-    const BoardTag* tag = s.board.find_tag(d->id);
+  for (const auto& d : test::detect_tag36h11(load_image(s.dir / rec.file))) {
+    const BoardTag* tag = s.board.find_tag(d.id);
     REQUIRE(tag != nullptr);  // the detector reads only ids that are on the board
     ++out.tags_found;
     for (int k = 0; k < 4; ++k) {
       const Eigen::Vector2d ideal = project(truth, rec.frame, tag->corners_mm[size_t(k)]);
-      // apriltag puts the origin at the corner of pixel (0,0); btfkit at its centre.
-      const Eigen::Vector2d detected(d->p[k][0] - 0.5, d->p[k][1] - 0.5);
-      out.errors.push_back((detected - ideal).norm());
-      out.offsets.push_back(detected - ideal);
+      out.errors.push_back((d.corners[size_t(k)] - ideal).norm());
+      out.offsets.push_back(d.corners[size_t(k)] - ideal);
     }
   }
-  apriltag_detections_destroy(found);
-  apriltag_detector_destroy(det);
-  tag36h11_destroy(fam);
-  image_u8_destroy(grey);
   return out;
 }
 

@@ -15,7 +15,7 @@
 #include "sim/sim_capture.hpp"
 #include "sim/sim_rig.hpp"
 #include "support/sim_fixture.hpp"
-#include "tests/sim/tag_detection.hpp"
+#include "support/tag_detection.hpp"
 
 using namespace btfkit;
 
