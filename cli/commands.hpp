@@ -15,6 +15,7 @@ Command add_sim_command(CLI::App& app);
 Command add_info_command(CLI::App& app);
 Command add_rectify_command(CLI::App& app);
 Command add_calibrate_command(CLI::App& app);
+Command add_hdr_command(CLI::App& app);
 Command add_build_command(CLI::App& app);
 Command add_synth_command(CLI::App& app);
 Command add_eval_command(CLI::App& app);
