@@ -140,8 +140,9 @@ Command add_calibrate_command(CLI::App& app) {
             const CameraCalibration result = calibration::calibrate_camera_from_files(files, board, d, c);
             const fs::path out = o->out;
             fs::path plot = o->plot.empty() ? fs::path(out).replace_extension(".residuals.svg") : fs::path(o->plot);
-            write_json_file(out, calibration::camera_file_json(result, c));
+            // The plot first: a camera file is what says the calibration is complete.
             write_file_atomically(plot, calibration::residual_plot_svg(result));
+            write_json_file(out, calibration::camera_file_json(result, c));
             if (o->json)
               std::printf("%s\n", calibration::calibration_report_json(result, c).dump(2).c_str());
             else
