@@ -3,7 +3,7 @@
 // time. Implementations: the V4L2 camera (acquisition/v4l2_camera.hpp) and the simulated one
 // (sim/sim_rig.hpp).
 //
-// "Fresh" is the whole point (DESIGN.md, known traps): after the light, the exposure or the
+// "Fresh" is the whole point (docs/architecture.md, known traps): after the light, the exposure or the
 // turntable changes, a camera still holds frames exposed before the change. fresh_frame drains
 // what is queued, discards frames whose exposure began before the change (buffer timestamps
 // against the change time plus one frame period), then discards `skip_frames` more.

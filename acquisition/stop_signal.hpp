@@ -1,6 +1,6 @@
 #pragma once
 // Signals and the LEDs: LEDs left on overheat a dome, so every way out of a capture switches them
-// off (DESIGN.md, known traps).
+// off (docs/architecture.md, known traps).
 //
 // - Normal return and exceptions: the dome's destructor (and the capture's error path) call
 //   all_off().

@@ -1,5 +1,5 @@
 #pragma once
-// Directions in the sample frame (DESIGN.md): right-handed, origin at the sample centre, z along the
+// Directions in the sample frame (docs/architecture.md): right-handed, origin at the sample centre, z along the
 // surface normal, x along the texture's columns. A direction points from the surface towards the
 // camera or the light. theta is measured from +z, phi from +x towards +y. Angles are radians in
 // code; degrees only at the edges (files people read, the command line).

@@ -3,7 +3,7 @@
 // fastest (element (i0, i1, ..., iN-1) at i0 + I0 (i1 + I1 (i2 + ...))). For BTF data the modes
 // are texels x illuminations x views, so a view's texel x light slice is a column-major matrix
 // over the buffer and the texel-mode unfolding is the buffer itself: no unfolding is ever copied
-// for the real data (DESIGN.md).
+// for the real data (docs/architecture.md).
 #include <cstddef>
 #include <vector>
 

@@ -23,7 +23,7 @@ struct FamilyEntry {
 };
 
 // The same families sim/tag_family.cpp renders. The table is repeated there because sim/ may not
-// include rectify/ (DESIGN.md); both are a list of the library's own constructors.
+// include rectify/ (docs/architecture.md); both are a list of the library's own constructors.
 constexpr FamilyEntry kFamilies[] = {
     {"tag36h11", tag36h11_create, tag36h11_destroy},
     {"tag36h10", tag36h10_create, tag36h10_destroy},

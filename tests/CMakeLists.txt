@@ -24,6 +24,15 @@ btfkit_test_suite(model DEPS btfkit_model btfkit_sim btfkit_core)
 btfkit_test_suite(rectify DEPS btfkit_rectify btfkit_sim btfkit_core)
 btfkit_test_suite(calibration DEPS btfkit_calibration btfkit_sim btfkit_core)
 btfkit_test_suite(acquisition DEPS btfkit_acquisition btfkit_core)
+# Opt-in tests against real devices (hidden from the discovery above, tag [.device]): each exits
+# with 77 when its environment variable is unset, which CTest shows as a skip
+# (tests/support/hardware_skip.hpp).
+foreach(device_test IN ITEMS
+        "a real V4L2 device delivers a fresh frame (set BTFKIT_V4L2_DEVICE to run)"
+        "libgpiod backend toggles the real line named by BTFKIT_GPIO_CHIP and BTFKIT_GPIO_LINE")
+  add_test(NAME "acquisition: ${device_test}" COMMAND test_acquisition "${device_test}")
+  set_tests_properties("acquisition: ${device_test}" PROPERTIES SKIP_RETURN_CODE 77)
+endforeach()
 btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_core nlohmann_json::nlohmann_json)
 
 # catch_discover_tests passes test names through CMake lists: a name with ';' or '[' would be

@@ -8,6 +8,7 @@
 
 #include "acquisition/fake_gpio.hpp"
 #include "acquisition/gpio_dome.hpp"
+#include "support/hardware_skip.hpp"
 
 using namespace btfkit::acquisition;
 using btfkit::test::FakeClock;
@@ -316,12 +317,8 @@ TEST_CASE("libgpiod backend names a chip it cannot open and lists the chips in d
   CHECK(list_gpio_chips().size() == in_dev);
 }
 
-TEST_CASE("libgpiod backend toggles the real line named by BTFKIT_GPIO_CHIP and BTFKIT_GPIO_LINE", "[gpio]") {
-  const char* chip_env = std::getenv("BTFKIT_GPIO_CHIP");
-  if (!chip_env || !*chip_env) {
-    WARN("BTFKIT_GPIO_CHIP not set: real GPIO test skipped (e.g. BTFKIT_GPIO_CHIP=gpiochip0 BTFKIT_GPIO_LINE=17)");
-    return;
-  }
+TEST_CASE("libgpiod backend toggles the real line named by BTFKIT_GPIO_CHIP and BTFKIT_GPIO_LINE", "[gpio][.device]") {
+  const char* chip_env = btfkit::test::device_or_skip("BTFKIT_GPIO_CHIP", "BTFKIT_GPIO_CHIP=gpiochip0 BTFKIT_GPIO_LINE=17");
   const char* line_env = std::getenv("BTFKIT_GPIO_LINE");
   const unsigned offset = line_env ? unsigned(std::stoul(line_env)) : 0u;
   auto chip = system_gpio().open_chip(chip_env);

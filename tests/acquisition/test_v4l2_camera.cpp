@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "fake_v4l2_device.hpp"
+#include "support/hardware_skip.hpp"
 #include "support/temp_dir.hpp"
 
 using namespace btfkit;
@@ -502,13 +503,8 @@ TEST_CASE("devices are listed and matched by card, bus and serial", "[v4l2]") {
   }
 }
 
-TEST_CASE("a real V4L2 device delivers a fresh frame (set BTFKIT_V4L2_DEVICE to run)", "[v4l2]") {
-  const char* device = std::getenv("BTFKIT_V4L2_DEVICE");
-  if (!device || !*device) {
-    WARN("BTFKIT_V4L2_DEVICE is not set: the real-device test is skipped");
-    SUCCEED();
-    return;
-  }
+TEST_CASE("a real V4L2 device delivers a fresh frame (set BTFKIT_V4L2_DEVICE to run)", "[v4l2][.device]") {
+  const char* device = test::device_or_skip("BTFKIT_V4L2_DEVICE", "BTFKIT_V4L2_DEVICE=/dev/video0");
   V4l2CameraOptions options;
   options.device = device;
   V4l2Camera camera(options);
