@@ -208,11 +208,10 @@ CameraCalibration calibrate_camera(const std::vector<CalibrationPhoto>& photos, 
   // Parameters with their 1-sigma.
   const auto v = intrinsic_vector(out.camera);
   for (int k = 0; k < kIntrinsicCount; ++k) {
-    const bool is_fixed = (k == 1 && o.fix_aspect) || ((k == 2 || k == 3) && o.fix_principal_point) ||
-                          (k >= 9 && o.model == LensModel::OpenCV5);
     if (k >= 9 && o.model == LensModel::OpenCV5) continue;  // not part of the model
-    out.parameters.push_back({intrinsic_name(k), v(k), b.covariance_ok ? std::sqrt(std::max(0.0, b.covariance(k, k))) : NAN,
-                              is_fixed});
+    const bool is_fixed = (k == 1 && o.fix_aspect) || ((k == 2 || k == 3) && o.fix_principal_point);
+    out.parameters.push_back({k, intrinsic_name(k), v(k),
+                              b.covariance_ok ? std::sqrt(std::max(0.0, b.covariance(k, k))) : NAN, is_fixed});
   }
   for (const auto& [where, px] : coarse_image_points(width, height)) {
     const double t = b.covariance_ok ? projection_covariance(out.camera, b.covariance, px).trace() : NAN;

@@ -57,6 +57,7 @@ struct PhotoReport {
 };
 
 struct ParameterReport {
+  int index = 0;  // in bundle_adjustment.hpp's order (intrinsic_vector, the covariance)
   std::string name;
   double value = 0, sigma = 0;
   bool fixed = false;

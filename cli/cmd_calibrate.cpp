@@ -39,11 +39,7 @@ void print_calibration(const CameraCalibration& c, const calibration::CameraCali
     std::printf("  %-10s %16.6f ", p.name.c_str(), p.value);
     if (p.fixed) std::printf("%12s", "fixed");
     else std::printf("%12.6f", p.sigma);
-    if (c.opencv.done) {
-      int k = 0;
-      while (p.name != calibration::intrinsic_name(k)) ++k;
-      std::printf(" %16.6f %12.6f", cv_values(k), c.opencv.sigma[size_t(k)]);
-    }
+    if (c.opencv.done) std::printf(" %16.6f %12.6f", cv_values(p.index), c.opencv.sigma[size_t(p.index)]);
     std::printf("\n");
   }
   if (c.opencv.done) std::printf("  OpenCV's calibrateCamera on the same corners: RMS %.4f px\n", c.opencv.rms_px);

@@ -63,6 +63,16 @@ Eigen::Vector3d view_dir(const CameraPose& p, const Eigen::Vector3d& board_centr
   return (p.centre() - board_centre).normalized();
 }
 
+// The largest angle between a calibrated photo's view direction and the true one.
+double worst_view_dir_error_deg(const calibration::CameraCalibration& cal, const sim::CalibrationTruth& truth,
+                                const Eigen::Vector3d& board_centre) {
+  double worst = 0;
+  for (size_t k = 0; k < cal.photos.size(); ++k)
+    worst = std::max(worst, rad_to_deg(angle_between(view_dir(cal.photos[k].pose, board_centre),
+                                                     view_dir(truth.photos[k].pose, board_centre))));
+  return worst;
+}
+
 }  // namespace
 
 TEST_CASE("calibration of rendered photos meets the acceptance figures", "[calibration][sim]") {
@@ -88,10 +98,7 @@ TEST_CASE("calibration of rendered photos meets the acceptance figures", "[calib
   for (const auto& tag : c.truth.board.tags)
     for (const auto& k : tag.corners_mm) lo = lo.cwiseMin(k), hi = hi.cwiseMax(k);
   const Eigen::Vector3d centre(0.5 * (lo.x() + hi.x()), 0.5 * (lo.y() + hi.y()), 0);
-  double worst_deg = 0;
-  for (size_t k = 0; k < cal.photos.size(); ++k)
-    worst_deg = std::max(worst_deg, rad_to_deg(angle_between(view_dir(cal.photos[k].pose, centre),
-                                                             view_dir(c.truth.photos[k].pose, centre))));
+  const double worst_deg = worst_view_dir_error_deg(cal, c.truth, centre);
   std::printf("  view directions: worst error %.4f degrees\n", worst_deg);
   CHECK(worst_deg < 0.05);
 
@@ -167,10 +174,7 @@ TEST_CASE("chessboard corners: the edge fits beat OpenCV's own, and the camera c
   CHECK(worst_ratio < 3);
   // Poses are in the board's frame, as the truth's are.
   const Eigen::Vector3d centre(0.5 * (board.columns - 1) * board.square_mm, 0.5 * (board.rows - 1) * board.square_mm, 0);
-  double worst_deg = 0;
-  for (size_t k = 0; k < cal.photos.size(); ++k)
-    worst_deg = std::max(worst_deg, rad_to_deg(angle_between(view_dir(cal.photos[k].pose, centre),
-                                                             view_dir(c.truth.photos[k].pose, centre))));
+  const double worst_deg = worst_view_dir_error_deg(cal, c.truth, centre);
   std::printf("  view directions: worst error %.4f degrees\n", worst_deg);
   CHECK(worst_deg < 0.1);
 }

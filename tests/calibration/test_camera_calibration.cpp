@@ -76,9 +76,7 @@ TEST_CASE("errors under noise match the reported uncertainty", "[calibration]") 
     CHECK(std::abs(cal.bundle.sigma0_px - 0.05) < 0.005);  // the noise put in
     for (const auto& p : cal.parameters) {
       if (p.fixed) continue;
-      int k = 0;
-      while (std::string(calibration::intrinsic_name(k)) != p.name) ++k;
-      const double z = (p.value - t(k)) / p.sigma;
+      const double z = (p.value - t(p.index)) / p.sigma;
       sum_sq += z * z;
       ++n;
     }
@@ -99,8 +97,7 @@ TEST_CASE("OpenCV's calibrateCamera on the same corners agrees within its own un
   REQUIRE(cal.opencv.done);
   const auto cv = calibration::intrinsic_vector(cal.opencv.camera);
   for (const auto& p : cal.parameters) {
-    int k = 0;
-    while (std::string(calibration::intrinsic_name(k)) != p.name) ++k;
+    const int k = p.index;
     std::printf("%-3s btfkit %14.6f +- %10.6f   OpenCV %14.6f +- %10.6f\n", p.name.c_str(), p.value, p.sigma, cv(k),
                 cal.opencv.sigma[size_t(k)]);
     INFO(p.name);
