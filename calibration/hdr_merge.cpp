@@ -39,12 +39,37 @@ void check_bracket(const std::vector<Image>& images, const std::vector<double>& 
       throw Error("hdr: exposure " + std::to_string(i) + " is " + num(exposures_us[i]) +
                   " us: exposures must be positive");
   }
-  const Image& d = options.dark;
-  if (!d.empty() && (d.width != first.width || d.height != first.height || d.channels != first.channels))
-    throw Error("hdr: the dark frame is " + std::to_string(d.width) + "x" + std::to_string(d.height) + "x" +
-                std::to_string(d.channels) + ", the photos are " + std::to_string(first.width) + "x" +
-                std::to_string(first.height) + "x" + std::to_string(first.channels));
+  const auto check_dark = [&](const Image& d, const std::string& what) {
+    if (!d.empty() && (d.width != first.width || d.height != first.height || d.channels != first.channels))
+      throw Error("hdr: " + what + " is " + std::to_string(d.width) + "x" + std::to_string(d.height) + "x" +
+                  std::to_string(d.channels) + ", the photos are " + std::to_string(first.width) + "x" +
+                  std::to_string(first.height) + "x" + std::to_string(first.channels));
+  };
+  check_dark(options.dark, "the dark frame");
+  if (!options.darks.empty()) {
+    if (options.darks.size() != images.size())
+      throw Error("hdr: " + std::to_string(options.darks.size()) + " dark frames for " + std::to_string(images.size()) +
+                  " images: give one per image (or one for all)");
+    for (size_t i = 0; i < images.size(); ++i) {
+      if (options.darks[i].empty()) throw Error("hdr: dark frame " + std::to_string(i) + " is empty");
+      check_dark(options.darks[i], "dark frame " + std::to_string(i));
+    }
+  }
 }
+
+// The black of value k of image i: its own dark frame, the common one, or the black level.
+class BlackLevels {
+ public:
+  explicit BlackLevels(const HdrOptions& o) : o_(o) {}
+  double at(size_t i, size_t k) const {
+    if (!o_.darks.empty()) return o_.darks[i].pixels[k];
+    if (!o_.dark.empty()) return o_.dark.pixels[k];
+    return o_.black_level;
+  }
+
+ private:
+  const HdrOptions& o_;
+};
 
 }  // namespace
 
@@ -93,7 +118,7 @@ SensorNoise estimate_sensor_noise(const std::vector<Image>& images, const std::v
   };
   std::vector<Sample> samples;
   samples.reserve(std::min(values / stride + 1, per_pair + 1) * pairs);
-  const bool dark = !options.dark.empty();
+  const BlackLevels blacks(options);
   for (size_t i = 0; i < n; ++i)
     for (size_t j = i + 1; j < n; ++j) {
       const double ti = exposures_us[i], tj = exposures_us[j];
@@ -104,9 +129,9 @@ SensorNoise estimate_sensor_noise(const std::vector<Image>& images, const std::v
       for (size_t k = 0; k < values; k += stride) {
         const double ri = pi[k], rj = pj[k];
         if (!(ri < fit_limit) || !(rj < fit_limit)) continue;  // also drops NaN
-        const double black = dark ? options.dark.pixels[k] : options.black_level;
-        if (!std::isfinite(black)) continue;
-        const double vi = ri - black, vj = rj - black;
+        const double bi = blacks.at(i, k), bj = blacks.at(j, k);
+        if (!std::isfinite(bi) || !std::isfinite(bj)) continue;
+        const double vi = ri - bi, vj = rj - bj;
         // Far below the black is no noise (read noise is a few DN): a dark frame brighter than the photo.
         if (vi < -0.01 || vj < -0.01) continue;
         const double d = vi / ti - vj / tj;
@@ -186,7 +211,7 @@ HdrResult merge_bracket(const std::vector<Image>& images, const std::vector<doub
   const double g = result.noise.gain, s2 = result.noise.read_noise * result.noise.read_noise;
   const double floor = options.noise_floor_sigmas * result.noise.read_noise;
   const bool equal = options.weighting == HdrWeighting::Equal;
-  const bool dark = !options.dark.empty();
+  const BlackLevels blacks(options);
 
   // Exposures from longest to shortest: the first unsaturated one starts the estimate.
   std::vector<size_t> order(n);
@@ -199,7 +224,7 @@ HdrResult merge_bracket(const std::vector<Image>& images, const std::vector<doub
   std::vector<long> row_counts(size_t(h) * counters, 0);
   parallel_for(size_t(h), options.threads, [&](size_t y) {
     long* count = &row_counts[y * counters];
-    std::vector<double> v(n), t(n), rate(n), inv_t(n), s2_tt(n);
+    std::vector<double> v(n), t(n), rate(n), inv_t(n), s2_tt(n), black(n);
     for (size_t i = 0; i < n; ++i) {
       t[i] = exposures_us[i];
       inv_t[i] = 1 / t[i];
@@ -212,13 +237,13 @@ HdrResult merge_bracket(const std::vector<Image>& images, const std::vector<doub
       int pixel_used = 1 << 30;
       for (int c = 0; c < channels; ++c) {
         const size_t k = (y * size_t(w) + x) * size_t(channels) + size_t(c);
-        const double black = dark ? double(options.dark.pixels[k]) : options.black_level;
         bool any_ok = false, all_sat = true;
         for (size_t i = 0; i < n; ++i) {
           const double raw = images[i].pixels[k];
-          v[i] = raw - black;
+          black[i] = blacks.at(i, k);
+          v[i] = raw - black[i];
           rate[i] = v[i] * inv_t[i];
-          const bool finite = std::isfinite(raw) && std::isfinite(black);
+          const bool finite = std::isfinite(raw) && std::isfinite(black[i]);
           sat[i] = finite && raw >= thr;
           ok[i] = finite && !sat[i];
           if (sat[i]) pixel_sat[i] = 1;
@@ -256,7 +281,7 @@ HdrResult merge_bracket(const std::vector<Image>& images, const std::vector<doub
             if (i != longest) {
               const double expected = t[i] * xp;
               // Predicted to clip (noise took it just below the threshold: keeping it would bias low).
-              if (black + expected >= thr) continue;
+              if (black[i] + expected >= thr) continue;
               if (expected < floor) continue;  // below the noise floor
             }
             // t^2 / (g t X + s^2), the inverse variance of the rate v / t

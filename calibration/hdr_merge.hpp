@@ -33,7 +33,10 @@ struct HdrOptions {
   // The black to subtract: a dark frame of the same size and channels as the photos (a mean of many
   // dark frames, so its own noise is small), or, when `dark` is empty, a constant black level.
   Image dark;
-  double black_level = 0.0;  // value units; ignored when `dark` is given
+  // Or one dark frame per image, in the order of the images: for a sensor with dark current, which
+  // grows with the exposure, each exposure needs its own. Overrides `dark` when not empty.
+  std::vector<Image> darks;
+  double black_level = 0.0;  // value units; ignored when `dark` or `darks` is given
   double white_level = 1.0;  // value units; the file's full scale by default
   // A sample at or above white_level * (1 - saturation_margin) is saturated and dropped. 2 % covers
   // sensors whose clipping is soft or a few DN below full scale.
@@ -74,7 +77,8 @@ struct HdrResult {
 
 // Merges `images` (same size and channels, linear) taken with `exposures_us` (microseconds, > 0, in
 // any order). Throws btfkit::Error for bad input: no images, sizes or channels that differ, a count
-// of exposures that does not match, non-positive exposures, a dark frame of another size, or a noise
+// of exposures that does not match, non-positive exposures, a dark frame of another size (or a count
+// of per-image dark frames that does not match), or a noise
 // fit that has too few samples (then give gain and read noise).
 HdrResult merge_bracket(const std::vector<Image>& images, const std::vector<double>& exposures_us,
                         const HdrOptions& options = {});

@@ -38,6 +38,7 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
     model::BtfData data = model::assemble_btf(images, lights, views, o.threads);
     for (int v = 0; v < views; ++v)
       if (data.view_dirs[size_t(v)].isZero()) data.view_dirs[size_t(v)] = dirs.views.at(size_t(v)).dir;
+    data.units = set.header.units;
     return data;
   } else if (fs::is_directory(input)) {
     kind = "Bonn folder";

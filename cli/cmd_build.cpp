@@ -118,7 +118,8 @@ Command add_build_command(CLI::App& app) {
             m.view_dirs = data.view_dirs;
             const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             m.metadata = {{"source", o->input}, {"source_kind", kind}, {"method", o->method},
-                          {"transfer", o->transfer}, {"filled_values", data.filled_values}, {"missing_images", data.missing_images}};
+                          {"transfer", o->transfer}, {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
+                          {"units", data.units}};
             if (!dirs.views.empty()) m.metadata["view_directions"] = o->directions;
             model::save_model(o->out, m);
             const auto& t = m.tt;

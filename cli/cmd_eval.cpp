@@ -29,7 +29,16 @@ double rmse_slice(const model::Tensor& a, const model::Tensor& b, Index light, I
   return std::sqrt(sq / double(T));
 }
 
-double psnr(double rmse) { return rmse > 0 ? -20 * std::log10(rmse) : INFINITY; }
+// PSNR against a peak: 1 for values of full scale and for reflectance (a white diffuser); for
+// radiance per microsecond (merged brackets), which has no full scale, the data's largest value.
+double peak_of(const model::BtfData& data) {
+  if (data.units != "value_per_us") return 1;
+  float peak = 0;
+  for (Index k = 0; k < data.D.size(); ++k) peak = std::max(peak, data.D.data()[k]);
+  return peak > 0 ? peak : 1;
+}
+
+double psnr(double rmse, double peak) { return rmse > 0 ? 20 * std::log10(peak / rmse) : INFINITY; }
 
 // The data without one slice of mode 1 (a light) or 2 (a view).
 model::Tensor drop_slice(const model::Tensor& D, size_t mode, Index which) {
@@ -91,7 +100,8 @@ double rmse_image(const Image& img, const float* truth) {
 
 // Every image of a second capture of the material, at directions the model was not built from:
 // predicted by interpolation, and, for comparison, by the nearest sampled light and view.
-nlohmann::json novel_directions(const model::Model& m, const model::BtfData& n, const std::string& name) {
+nlohmann::json novel_directions(const model::Model& m, const model::BtfData& n, const std::string& name,
+                                double peak) {
   if (n.width != m.width || n.height != m.height || n.channels != m.channels)
     throw Error("eval: " + name + " has " + std::to_string(n.width) + "x" + std::to_string(n.height) + "x" +
                 std::to_string(n.channels) + " textures, the model " + std::to_string(m.width) + "x" +
@@ -118,8 +128,8 @@ nlohmann::json novel_directions(const model::Model& m, const model::BtfData& n, 
     }
   if (images == 0) throw Error("eval: " + name + " has no images");
   const double rmse = std::sqrt(sq / double(images)), rmse_nearest = std::sqrt(sq_nearest / double(images));
-  return {{"input", name}, {"images", images}, {"clamped", clamped}, {"rmse", rmse}, {"psnr_db", psnr(rmse)},
-          {"nearest_rmse", rmse_nearest}, {"nearest_psnr_db", psnr(rmse_nearest)}, {"per_image", rows}};
+  return {{"input", name}, {"images", images}, {"clamped", clamped}, {"rmse", rmse}, {"psnr_db", psnr(rmse, peak)},
+          {"nearest_rmse", rmse_nearest}, {"nearest_psnr_db", psnr(rmse_nearest, peak)}, {"per_image", rows}};
 }
 
 }  // namespace
@@ -157,6 +167,7 @@ Command add_eval_command(CLI::App& app) {
             in.directions = rectify::parse_direction_source(o->directions);
             const model::BtfData data = load_btf_input(o->input, in, kind);
             const model::Tensor& D = data.D;
+            const double peak = peak_of(data);
             if (D.dim(0) != m.tt.texels() || D.dim(1) != m.tt.U_illum.rows() || D.dim(2) != m.tt.U_view.rows())
               throw Error("eval: the model's shape does not match " + o->input + " (was it built from it?)");
             const model::Tensor tt = model::reconstruct(m.tt);
@@ -192,45 +203,46 @@ Command add_eval_command(CLI::App& app) {
             nlohmann::json novel;
             if (!o->novel.empty()) {
               std::string novel_kind;
-              novel = novel_directions(m, load_btf_input(o->novel, in, novel_kind), o->novel);
+              novel = novel_directions(m, load_btf_input(o->novel, in, novel_kind), o->novel, peak);
             }
             if (o->json) {
               nlohmann::json j = {{"model", o->model}, {"input", o->input}, {"images", images}, {"directions", o->directions},
-                                  {"tensortextures", {{"rmse", rmse_tt}, {"psnr_db", psnr(rmse_tt)}, {"storage_floats", storage}}},
-                                  {"pca", {{"rmse", rmse_pca}, {"psnr_db", psnr(rmse_pca)}, {"components", k},
+                                  {"units", data.units}, {"psnr_peak", peak},
+                                  {"tensortextures", {{"rmse", rmse_tt}, {"psnr_db", psnr(rmse_tt, peak)}, {"storage_floats", storage}}},
+                                  {"pca", {{"rmse", rmse_pca}, {"psnr_db", psnr(rmse_pca, peak)}, {"components", k},
                                            {"storage_floats", k * (D.dim(0) + images)}}},
-                                  {"held_out_lights", {{"rmse", rmse_held}, {"psnr_db", psnr(rmse_held)}, {"lights", held_lights}}},
-                                  {"held_out_views", {{"rmse", rmse_held_views}, {"psnr_db", psnr(rmse_held_views)}, {"views", held_views}}},
+                                  {"held_out_lights", {{"rmse", rmse_held}, {"psnr_db", psnr(rmse_held, peak)}, {"lights", held_lights}}},
+                                  {"held_out_views", {{"rmse", rmse_held_views}, {"psnr_db", psnr(rmse_held_views, peak)}, {"views", held_views}}},
                                   {"per_image", rows}};
               if (!novel.is_null()) j["novel_directions"] = novel;
               std::printf("%s\n", j.dump(2).c_str());
               return 0;
             }
-            std::printf("btfkit eval: %s on %s (%ld images; RMSE in frame units, PSNR against full scale 1)\n",
-                        o->model.c_str(), o->input.c_str(), long(images));
+            std::printf("btfkit eval: %s on %s (%ld images; RMSE in the data's units, %s; PSNR against %g)\n",
+                        o->model.c_str(), o->input.c_str(), long(images), data.units.c_str(), peak);
             if (!o->novel.empty()) std::printf("  view directions of --novel: %s\n", o->directions.c_str());
             if (o->per_image) {
               std::printf("  %-6s %-6s %-14s %-14s\n", "light", "view", "TT RMSE", "PCA RMSE");
               for (const auto& r : rows)
-                std::printf("  %-6ld %-6ld %-14.6f %-14.6f\n", r["light"].get<long>(), r["view"].get<long>(),
+                std::printf("  %-6ld %-6ld %-14.5g %-14.5g\n", r["light"].get<long>(), r["view"].get<long>(),
                             r["tensortextures_rmse"].get<double>(), r["pca_rmse"].get<double>());
             }
             std::printf("  %-34s %-12s %-10s %s\n", "", "RMSE", "PSNR", "storage (floats)");
-            std::printf("  %-34s %-12.6f %-10.2f %ld\n", "TensorTextures, sampled images", rmse_tt, psnr(rmse_tt), long(storage));
-            std::printf("  %-34s %-12.6f %-10.2f %ld (%ld components)\n", "PCA at matched storage", rmse_pca, psnr(rmse_pca),
+            std::printf("  %-34s %-12.5g %-10.2f %ld\n", "TensorTextures, sampled images", rmse_tt, psnr(rmse_tt, peak), long(storage));
+            std::printf("  %-34s %-12.5g %-10.2f %ld (%ld components)\n", "PCA at matched storage", rmse_pca, psnr(rmse_pca, peak),
                         long(k * (D.dim(0) + images)), long(k));
             if (!held_lights.empty())
-              std::printf("  %-34s %-12.6f %-10.2f (%zu lights left out, one at a time)\n", "TensorTextures, held-out lights",
-                          rmse_held, psnr(rmse_held), held_lights.size());
+              std::printf("  %-34s %-12.5g %-10.2f (%zu lights left out, one at a time)\n", "TensorTextures, held-out lights",
+                          rmse_held, psnr(rmse_held, peak), held_lights.size());
             if (!held_views.empty())
-              std::printf("  %-34s %-12.6f %-10.2f (%zu views left out, one at a time)\n", "TensorTextures, held-out views",
-                          rmse_held_views, psnr(rmse_held_views), held_views.size());
+              std::printf("  %-34s %-12.5g %-10.2f (%zu views left out, one at a time)\n", "TensorTextures, held-out views",
+                          rmse_held_views, psnr(rmse_held_views, peak), held_views.size());
             if (!novel.is_null()) {
               const long n = novel["images"], c = novel["clamped"];
-              std::printf("  %-34s %-12.6f %-10.2f (%ld images of %s", "TensorTextures, new directions",
+              std::printf("  %-34s %-12.5g %-10.2f (%ld images of %s", "TensorTextures, new directions",
                           novel["rmse"].get<double>(), novel["psnr_db"].get<double>(), n, o->novel.c_str());
               if (c) std::printf(", %ld outside the sampled directions", c);
-              std::printf(")\n  %-34s %-12.6f %-10.2f (for comparison)\n", "  nearest sampled pair instead",
+              std::printf(")\n  %-34s %-12.5g %-10.2f (for comparison)\n", "  nearest sampled pair instead",
                           novel["nearest_rmse"].get<double>(), novel["nearest_psnr_db"].get<double>());
             }
             return 0;

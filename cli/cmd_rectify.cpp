@@ -8,6 +8,7 @@
 #include "cli/commands.hpp"
 #include "cli/format.hpp"
 #include "core/error.hpp"
+#include "calibration/session_brackets.hpp"
 #include "core/json_io.hpp"
 #include "rectify/batch.hpp"
 
@@ -105,6 +106,17 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t b
     }
     std::printf("  rejected        %s: %s\n", r.source.c_str(), r.reason.c_str());
   }
+  long merged = 0, all_saturated = 0, dark_brighter = 0;
+  for (const auto& r : s.records)
+    if (r.hdr.is_object() && r.hdr.contains("all_saturated")) {
+      ++merged;
+      all_saturated += r.hdr.value("all_saturated", 0L);
+      dark_brighter += r.hdr.value("dark_brighter", 0L);
+    }
+  if (merged > 0)
+    std::printf("  HDR             %ld brackets merged (radiance per us): %ld pixels saturated in every exposure and "
+                "%ld darker than the dark frame, masked\n",
+                merged, all_saturated, dark_brighter);
   long clipped = 0;
   for (const auto& r : s.records) clipped += r.quality.clipped_texels;
   if (clipped > 0) {
@@ -112,7 +124,8 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t b
   }
 }
 
-json summary_json(const rectify::BatchSummary& s, const fs::path& out, double max_deviation_deg) {
+json summary_json(const rectify::BatchSummary& s, const fs::path& out, double max_deviation_deg,
+                  const rectify::RectifiedSetHeader& header) {
   json images = json::array();
   for (const auto& r : s.records) {
     const auto deviation = r.view_deviation_deg();
@@ -126,10 +139,12 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out, double ma
               {"view_deviation_deg", deviation ? json(*deviation) : json(nullptr)},
               {"view_deviation_flagged", deviation && *deviation > max_deviation_deg}};
     if (r.truth.is_object()) j["truth"] = r.truth;
+    if (!r.sources.is_null()) j["sources"] = r.sources;
+    if (!r.hdr.is_null()) j["hdr"] = r.hdr;
     images.push_back(j);
   }
   return {{"out", out.string()}, {"total", s.total}, {"accepted", s.accepted}, {"rejected", s.rejected},
-          {"skipped", s.skipped}, {"seconds", s.seconds},
+          {"skipped", s.skipped}, {"seconds", s.seconds}, {"units", header.units}, {"radiometry", header.radiometry},
           {"view_directions", {{"measured", s.measured_poses}, {"max_deviation_deg", max_deviation_deg},
                                {"flagged", s.view_deviating.size()}, {"flagged_images", s.view_deviating}}},
           {"stage_seconds", {{"detect", s.stage_seconds.detect_s}, {"refine", s.stage_seconds.refine_s},
@@ -144,8 +159,10 @@ Command add_rectify_command(CLI::App& app) {
     std::string session, images, board, camera, out, format = "exr";
     double texels_per_mm = 0, max_view_deviation = 2;
     int size = 0, threads = 0;
-    bool force = false, json = false, quiet = false, no_refine = false;
+    bool force = false, json = false, quiet = false, no_refine = false, no_dark = false;
     rectify::RectifyOptions r;
+    calibration::SessionMergeOptions merge;
+    double gain = 0, read_noise = 0;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("rectify", "Rectify photos onto the sample's texture frame (AprilTag board)");
@@ -182,6 +199,19 @@ Command add_rectify_command(CLI::App& app) {
   sub->add_option("--min-inside", o->r.min_inside_fraction, "Less of the texture inside the photo: rejected (default 0.5)")
       ->check(CLI::Range(0.0, 1.0));
   sub->add_flag("--no-refine", o->no_refine, "Use the detector's corners and DLT only (for comparison)");
+  sub->add_flag("--no-dark", o->no_dark, "Do not subtract the session's dark frames (they are never rectified)");
+  sub->add_option("--black-level", o->merge.hdr.black_level,
+                  "Black level to subtract when the session has no dark frames (fraction of full scale, default 0)")
+      ->check(CLI::Range(0.0, 0.999));
+  sub->add_option("--white-level", o->merge.hdr.white_level,
+                  "Value at which the sensor clips (fraction of full scale, default 1)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--gain", o->gain,
+                  "Brackets: the sensor's variance per value (1 / electrons at full scale; default: estimated per camera)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--read-noise", o->read_noise,
+                  "Brackets: read noise, fraction of full scale (default: estimated per camera)")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_flag("--force", o->force, "Start --out anew instead of continuing it");
   sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
@@ -195,14 +225,22 @@ Command add_rectify_command(CLI::App& app) {
             std::optional<GroundTruth> truth;
             std::optional<CameraModel> shared;
             if (!o->camera.empty()) shared = read_json_file_as<CameraModel>(o->camera);
+            std::optional<Session> session;  // the inputs read it when they are prepared
             if (!o->session.empty()) {
-              const Session s = read_session(o->session);
+              const Session& s = session.emplace(read_session(o->session));
               header.source_kind = "session";
               header.source = o->session;
               header.board = o->board.empty() ? s.board : load_board(o->board);
               header.cameras = rectify::session_camera_models(s.header, shared);
               header.camera_source = shared ? "file" : "session";
-              inputs = rectify::inputs_from_session(s);
+              if (o->gain > 0) o->merge.hdr.gain = o->gain;
+              if (o->read_noise > 0) o->merge.hdr.read_noise = o->read_noise;
+              o->merge.hdr.threads = o->threads;
+              o->merge.use_dark_frames = !o->no_dark;
+              calibration::SessionInputs prepared = calibration::session_inputs(s, o->merge);
+              inputs = std::move(prepared.inputs);
+              header.units = prepared.units;
+              header.radiometry = prepared.radiometry;
               if (s.has_ground_truth) truth = read_ground_truth(o->session);
             } else {
               if (o->board.empty()) throw Error("rectify: --images needs --board");
@@ -225,9 +263,12 @@ Command add_rectify_command(CLI::App& app) {
             b.force = o->force;
             b.max_view_deviation_deg = o->max_view_deviation;
             b.progress.enabled = !o->quiet;
+            if (header.units != "value" && header.texture_format != "exr")
+              throw Error("rectify: merged brackets are radiance per microsecond, far below 16-bit steps: "
+                          "use --format exr");
             const auto summary = rectify::rectify_batch(inputs, header, o->out, o->r, b, truth ? &*truth : nullptr);
             if (o->json)
-              std::printf("%s\n", summary_json(summary, o->out, o->max_view_deviation).dump(2).c_str());
+              std::printf("%s\n", summary_json(summary, o->out, o->max_view_deviation, header).dump(2).c_str());
             else
               print_summary(summary, o->out, header.board.tags.size(), truth.has_value(), o->max_view_deviation);
             return 0;

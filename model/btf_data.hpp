@@ -10,6 +10,7 @@
 // built from many holes says so.
 #include <filesystem>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -27,6 +28,9 @@ struct BtfData {
   long filled_values = 0;                    // tensor entries filled as described above
   long missing_images = 0;                   // (light, view) cells with no accepted image
   std::vector<char> present;                 // per cell (light + lights * view): had an image
+  // What a value is: "value" (linear, 1 = full scale), "value_per_us" (merged brackets) or
+  // "reflectance" (1 = a perfect white diffuser); set by the reader of the files.
+  std::string units = "value";
 };
 
 struct BtfImage {

@@ -15,16 +15,21 @@
 namespace btfkit::rectify {
 namespace fs = std::filesystem;
 
+FrameContext frame_context(const FrameRecord& r) {
+  return {r.view, r.light, r.view_dir, r.light_dir, r.exposure_us, r.gain, r.light_pos_mm, r.turntable_deg};
+}
+
 std::vector<BatchInput> inputs_from_session(const Session& s) {
   std::vector<BatchInput> out;
   for (const auto& rec : s.frames) {
+    if (rec.light < 0) continue;
     BatchInput in;
     in.index = rec.frame;
     in.path = s.dir / rec.file;
     in.source = rec.file;
     in.camera = rec.camera;
     in.load.transfer = s.header.camera(rec.camera).transfer;
-    in.context = {rec.view, rec.light, rec.view_dir, rec.light_dir, rec.exposure_us, rec.gain};
+    in.context = frame_context(rec);
     out.push_back(in);
   }
   std::sort(out.begin(), out.end(), [](const BatchInput& a, const BatchInput& b) { return a.index < b.index; });
@@ -125,16 +130,26 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
     rec.source = in.source;
     rec.camera = cameras[i];
     rec.context = in.context;
+    rec.sources = in.sources;
     RectifiedImage r;
     try {
-      const Image photo = load_image(in.path, in.load);
+      PreparedPhoto prepared;
+      if (in.prepare) {
+        prepared = in.prepare();
+        rec.hdr = prepared.hdr;
+      } else {
+        prepared.photo = load_image(in.path, in.load);
+      }
+      const Image& photo = prepared.photo;
       const auto t0 = std::chrono::steady_clock::now();
-      r = rectifiers[size_t(w)]->rectify(photo, header.camera_of(rec.camera));
+      r = rectifiers[size_t(w)]->rectify(photo, header.camera_of(rec.camera),
+                                         prepared.valid.empty() ? nullptr : &prepared.valid);
       rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (truth && !r.corners.empty()) {
         const FrameTruth& t = truth->frame(in.index);
         const Image ideal = load_image(truth->dir / t.texture_file);
-        const TruthErrors e = compare_with_truth(r, t, truth->header.camera_of(rec.camera), header.board.sample, &ideal);
+        const TruthErrors e = compare_with_truth(r, t, truth->header.camera_of(rec.camera), header.board.sample, &ideal,
+                                                 in.truth_scale);
         std::vector<double> c = e.corner_errors_px;
         std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
         rec.truth = {{"homography_error_px", e.homography_px},
@@ -149,7 +164,7 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
       }
     } catch (const std::exception& e) {  // an unreadable image is a verdict, not the end of the batch
       r = RectifiedImage{};
-      r.quality.reason = std::string("cannot read image: ") + e.what();
+      r.quality.reason = std::string(in.prepare ? "cannot prepare the photo: " : "cannot read image: ") + e.what();
     }
     rec.accepted = r.quality.accepted;
     rec.reason = r.quality.reason;

@@ -2,6 +2,7 @@
 // Rectifying many images: a session's frames or a folder of photos, in parallel, with progress,
 // skipping what an earlier run finished, recording every image (rejected ones with the reason).
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -14,6 +15,14 @@
 
 namespace btfkit::rectify {
 
+// A photo made from more than one stored image (calibration/session_brackets.hpp: a merged
+// bracket, a dark-subtracted frame).
+struct PreparedPhoto {
+  Image photo;
+  Image valid;          // 1 channel, 0 = no usable value (clipped in every exposure); empty: judge by value
+  nlohmann::json hdr;   // what the preparation found (saturated and masked pixels), for the record
+};
+
 struct BatchInput {
   long index = 0;
   std::filesystem::path path;
@@ -23,10 +32,20 @@ struct BatchInput {
   std::string camera;
   ImageLoadOptions load;
   FrameContext context;
+  // Makes the photo when it is not the one stored image at `path`; empty: load_image(path, load).
+  std::function<PreparedPhoto()> prepare;
+  nlohmann::json sources;  // the images `prepare` reads, for the record (null: `source` alone)
+  // Multiplies the texture before it is compared with the ideal texture of frame `index` (a merged
+  // bracket is radiance per microsecond; the truth's ideal is at that frame's exposure).
+  double truth_scale = 1;
 };
 
-// Every frame of a session (directions, exposure and transfer curve from its records).
+// Every lit frame of a session, one input each (directions, exposure and transfer curve from its
+// records). Dark frames (light -1) are not photos of the board and are left out; a session with
+// exposure brackets or dark frames to subtract needs calibration::session_inputs instead.
 std::vector<BatchInput> inputs_from_session(const Session& session);
+// The record fields of a frame that an input carries.
+FrameContext frame_context(const FrameRecord& record);
 // A directory (its image files: .png .jpg .jpeg .tif .tiff .exr), or a pattern whose file-name
 // part has * or ?, sorted by name. Throws btfkit::Error if nothing matches.
 std::vector<BatchInput> inputs_from_images(const std::string& dir_or_glob);

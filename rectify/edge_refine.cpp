@@ -54,7 +54,8 @@ Vector2d apply(const Eigen::Matrix3d& H, const Vector2d& p) {
 std::optional<double> fit_edge(const std::vector<double>& s, const std::vector<double>& v, double range) {
   const size_t n = s.size();
   double a = v.front(), b = v.back() - v.front(), e = 0, w = 0.5;
-  if (std::abs(b) < 1e-6) return std::nullopt;
+  // A flat profile, relative to its level: a merged HDR photo's values are radiance per microsecond.
+  if (!(std::abs(b) > 1e-6 * std::max(std::abs(v.front()), std::abs(v.back())))) return std::nullopt;
   for (int it = 0; it < 8; ++it) {
     Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
     Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();

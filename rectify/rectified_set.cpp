@@ -56,6 +56,7 @@ void to_json(json& j, const RectifiedSetHeader& h) {
        {"board", h.board},              {"texture_frame", h.texture},
        {"cameras", h.cameras},          {"camera_source", h.camera_source},
        {"texture_format", h.texture_format},
+       {"units", h.units},              {"radiometry", h.radiometry},
        {"options", h.options},          {"created_utc", h.created_utc}};
 }
 
@@ -80,6 +81,10 @@ void from_json(const json& j, RectifiedSetHeader& h) {
     h.camera_source = json_field_or<std::string>(j, "camera_source", "session", ctx);
   }
   h.texture_format = json_field<std::string>(j, "texture_format", ctx);
+  h.units = json_field_or<std::string>(j, "units", "value", ctx);
+  if (h.units != "value" && h.units != "value_per_us" && h.units != "reflectance")
+    throw Error("rectified set: 'units' must be \"value\", \"value_per_us\" or \"reflectance\", not \"" + h.units + "\"");
+  h.radiometry = json_field_or<json>(j, "radiometry", nullptr, ctx);
   h.options = json_field_or<json>(j, "options", json::object(), ctx);
   h.created_utc = json_field_or<std::string>(j, "created_utc", "", ctx);
 }
@@ -118,6 +123,10 @@ void to_json(json& j, const RectifiedRecord& r) {
        {"light_dir", r.context.light_dir ? json_vec3(*r.context.light_dir) : json(nullptr)},
        {"exposure_us", optional_json(r.context.exposure_us)},
        {"gain", optional_json(r.context.gain)},
+       {"light_pos_mm", r.context.light_pos_mm ? json_vec3(*r.context.light_pos_mm) : json(nullptr)},
+       {"turntable_deg", optional_json(r.context.turntable_deg)},
+       {"sources", r.sources},
+       {"hdr", r.hdr},
        {"truth", r.truth},
        {"seconds", r.seconds}};
 }
@@ -166,7 +175,10 @@ void from_json(const json& j, RectifiedRecord& r) {
   // is "view_dir_nominal"; before, "view_dir" was the session's.
   const bool has_nominal_field = j.contains("view_dir_nominal");
   r.context = {opt_int("view"), opt_int("light"), opt_vec(has_nominal_field ? "view_dir_nominal" : "view_dir"),
-               opt_vec("light_dir"), opt_double("exposure_us"), opt_double("gain")};
+               opt_vec("light_dir"), opt_double("exposure_us"), opt_double("gain"),
+               opt_vec("light_pos_mm"), opt_double("turntable_deg")};
+  r.sources = json_field_or<json>(j, "sources", nullptr, ctx);
+  r.hdr = json_field_or<json>(j, "hdr", nullptr, ctx);
   const json pose = json_field_or<json>(j, "pose", nullptr, ctx);
   r.pose.reset();
   if (!pose.is_null()) {

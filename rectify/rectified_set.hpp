@@ -41,6 +41,14 @@ struct RectifiedSetHeader {
   // every camera) or "none".
   std::string camera_source = "none";
   std::string texture_format = "exr";  // exr, png (16-bit), tiff (16-bit)
+  // What a texture value is (docs/radiometry.md): "value" (as the photos stored it: linear, 1 =
+  // full scale, at the photo's exposure), "value_per_us" (an HDR merge of a bracket: value per
+  // microsecond of exposure) or "reflectance" (divided by the white reference: 1 = a perfect
+  // white diffuser).
+  std::string units = "value";
+  // How the photos were made radiometric: dark frames, the HDR merge and its noise model per
+  // camera, the radiometric calibration (null: nothing was done, the photos as stored).
+  nlohmann::json radiometry;
   nlohmann::json options = nlohmann::json::object();  // the rectification settings used
   std::string created_utc;
 
@@ -52,6 +60,8 @@ struct FrameContext {
   std::optional<int> view, light;
   std::optional<Eigen::Vector3d> view_dir, light_dir;
   std::optional<double> exposure_us, gain;
+  std::optional<Eigen::Vector3d> light_pos_mm;  // sample frame (turntable applied)
+  std::optional<double> turntable_deg;
 };
 
 struct RectifiedRecord {
@@ -69,6 +79,9 @@ struct RectifiedRecord {
   double pose_rms_px = 0;  // corner RMS of the pose fit (distorted px); above rms_px when the model is off
   FrameContext context;  // from the session, when known (context.view_dir is the nominal direction)
   nlohmann::json truth;  // errors against ground truth, for simulated sessions (else null)
+  // A merged bracket: the frames it was made from ([{frame, file, exposure_us, dark: [files]}]),
+  // and the merge's counts (saturated, masked). Null for an image rectified as it was stored.
+  nlohmann::json sources, hdr;
   double seconds = 0;    // time to rectify (decode excluded)
 
   // From the sample centre to the measured camera centre; none without a pose.

@@ -191,7 +191,7 @@ Rectifier::Rectifier(Board board, std::optional<CameraModel> camera, TextureFram
 
 RectifiedImage Rectifier::rectify(const Image& photo) { return rectify(photo, camera_ ? &*camera_ : nullptr); }
 
-RectifiedImage Rectifier::rectify(const Image& photo, const CameraModel* cam) {
+RectifiedImage Rectifier::rectify(const Image& photo, const CameraModel* cam, const Image* valid) {
   RectifiedImage out;
   ImageQuality& q = out.quality;
   if (cam && !(camera_ && cam == &*camera_)) cam->validate();  // the constructor checked its own
@@ -268,7 +268,7 @@ RectifiedImage Rectifier::rectify(const Image& photo, const CameraModel* cam) {
   }
 
   t = Clock::now();
-  WarpResult w = warp_to_texture(photo, H, cam, frame_, options_.warp);
+  WarpResult w = warp_to_texture(photo, H, cam, frame_, options_.warp, valid);
   out.times.warp_s = seconds_since(t);
   q.valid_fraction = w.valid_fraction;
   q.clipped_texels = w.clipped_texels;

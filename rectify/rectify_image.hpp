@@ -102,8 +102,9 @@ class Rectifier {
   // Never throws for what is in the photo: problems become a rejected verdict with its reason.
   RectifiedImage rectify(const Image& photo);
   // The same for a photo taken by another camera of the rig: `camera` (may be null: no lens model)
-  // instead of the one given at construction.
-  RectifiedImage rectify(const Image& photo, const CameraModel* camera);
+  // instead of the one given at construction. `valid`: the photo's own pixel validity, for a
+  // merged bracket (see warp_to_texture); null: saturation is judged from the values.
+  RectifiedImage rectify(const Image& photo, const CameraModel* camera, const Image* valid = nullptr);
   const TextureFrame& frame() const { return frame_; }
 
  private:

@@ -14,7 +14,8 @@ double homography_error_px(const Eigen::Matrix3d& H, const Eigen::Matrix3d& H_tr
 }
 
 TruthErrors compare_with_truth(const RectifiedImage& r, const FrameTruth& truth,
-                               const CameraModel& camera, const RectMm& sample, const Image* ideal) {
+                               const CameraModel& camera, const RectMm& sample, const Image* ideal,
+                               double texture_scale) {
   TruthErrors e;
   e.homography_px = homography_error_px(r.homography, truth.homography, sample);
   for (const auto& c : r.corners)
@@ -27,7 +28,7 @@ TruthErrors compare_with_truth(const RectifiedImage& r, const FrameTruth& truth,
       for (int x = 0; x < ideal->width; ++x) {
         if (r.mask.at(x, y) < 0.5f) continue;
         for (int ch = 0; ch < C; ++ch) {
-          const double d = r.texture.at(x, y, ch) - ideal->at(x, y, ch);
+          const double d = texture_scale * r.texture.at(x, y, ch) - ideal->at(x, y, ch);
           sq += d * d;
           ++n;
         }

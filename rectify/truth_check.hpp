@@ -19,8 +19,10 @@ struct TruthErrors {
 // Max over the sample rectangle's corners of the distance between the two homographies' images.
 double homography_error_px(const Eigen::Matrix3d& H, const Eigen::Matrix3d& H_true, const RectMm& sample);
 
+// `texture_scale` multiplies the texture before the comparison (a merged bracket's radiance per
+// microsecond times the exposure of the frame whose ideal texture it is compared with).
 TruthErrors compare_with_truth(const RectifiedImage& r, const FrameTruth& truth,
                                const CameraModel& true_camera, const RectMm& sample,
-                               const Image* ideal_texture);
+                               const Image* ideal_texture, double texture_scale = 1);
 
 }  // namespace btfkit::rectify

@@ -12,7 +12,9 @@
 namespace btfkit::rectify {
 
 WarpResult warp_to_texture(const Image& photo, const Eigen::Matrix3d& H, const CameraModel* camera,
-                           const TextureFrame& frame, const WarpOptions& o) {
+                           const TextureFrame& frame, const WarpOptions& o, const Image* photo_valid) {
+  if (photo_valid && (photo_valid->width != photo.width || photo_valid->height != photo.height || photo_valid->channels != 1))
+    throw Error("warp: the validity image must be 1-channel and of the photo's size");
   const int W = frame.width(), Ht = frame.height(), C = photo.channels;
   // Distorted pixel position of every texel corner: (W + 1) x (Ht + 1).
   std::vector<Eigen::Vector2d> corner(size_t(W + 1) * size_t(Ht + 1));
@@ -53,6 +55,7 @@ WarpResult warp_to_texture(const Image& photo, const Eigen::Matrix3d& H, const C
       const Eigen::Vector2f origin = p00.cast<float>();
       for (int ch = 0; ch < C; ++ch) acc[ch] = 0;
       float peak = 0;
+      bool invalid = false;
       for (int j = 0; j < nr; ++j) {
         const float b = (j + 0.5f) / float(nr);
         const Eigen::Vector2f row_start = origin + b * e_r, row_step = e_c + b * twist;
@@ -64,6 +67,11 @@ WarpResult warp_to_texture(const Image& photo, const Eigen::Matrix3d& H, const C
           const float w00 = (1 - tx) * (1 - ty), w10 = tx * (1 - ty), w01 = (1 - tx) * ty, w11 = tx * ty;
           const float* q00 = &photo.pixels[(size_t(y0) * size_t(photo.width) + size_t(x0)) * size_t(C)];
           const float* q01 = q00 + size_t(photo.width) * size_t(C);
+          if (photo_valid) {
+            const float* m0 = &photo_valid->pixels[size_t(y0) * size_t(photo.width) + size_t(x0)];
+            const float* m1 = m0 + photo.width;
+            invalid = invalid || std::min(std::min(m0[0], m0[1]), std::min(m1[0], m1[1])) < 0.5f;
+          }
           for (int ch = 0; ch < C; ++ch) {
             const float v00 = q00[ch], v10 = q00[C + ch], v01 = q01[ch], v11 = q01[C + ch];
             peak = std::max(peak, std::max(std::max(v00, v10), std::max(v01, v11)));
@@ -73,7 +81,7 @@ WarpResult warp_to_texture(const Image& photo, const Eigen::Matrix3d& H, const C
       }
       const size_t k = r * size_t(W) + size_t(c);
       for (int ch = 0; ch < C; ++ch) out.texture.pixels[k * size_t(C) + size_t(ch)] = acc[ch] / float(nc * nr);
-      if (peak >= o.saturation) {
+      if (photo_valid ? invalid : peak >= o.saturation) {
         ++clipped;
         continue;
       }

@@ -29,8 +29,12 @@ struct WarpResult {
   long clipped_texels = 0;     // inside, but invalid because the photo was saturated there
 };
 
-// H maps board mm to undistorted pixels; camera may be null (no distortion).
+// H maps board mm to undistorted pixels; camera may be null (no distortion). `valid`, when given,
+// is the photo's own 1-channel validity (a merged bracket: 0 where every exposure clipped; its
+// values are radiance, not a fraction of full scale): a texel whose footprint touches an invalid
+// pixel is clipped, and it replaces the saturation threshold.
 WarpResult warp_to_texture(const Image& photo, const Eigen::Matrix3d& H, const CameraModel* camera,
-                           const TextureFrame& frame, const WarpOptions& options = {});
+                           const TextureFrame& frame, const WarpOptions& options = {},
+                           const Image* valid = nullptr);
 
 }  // namespace btfkit::rectify
