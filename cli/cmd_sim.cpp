@@ -18,7 +18,7 @@ Command add_sim_command(CLI::App& app) {
         supersampling = 0;
     long seed = -1;
     double blur = -1, theta_max_views = -1, texels_per_mm = -1;
-    bool no_noise = false, noise = false, quiet = false;
+    bool no_noise = false, noise = false, quiet = false, truth_white = false;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand(
@@ -28,7 +28,7 @@ Command add_sim_command(CLI::App& app) {
   sub->add_option("--config", o->config_file,
                   "JSON settings (docs/sim.md); options given here override it")
       ->check(CLI::ExistingFile);
-  sub->add_option("--material", o->material, "Built-in material: pebbles, coins, cloth");
+  sub->add_option("--material", o->material, "Built-in material: pebbles, coins, cloth, white");
   sub->add_option("--views", o->views, "Number of view directions (default 12)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--view-theta-max", o->theta_max_views,
@@ -51,6 +51,8 @@ Command add_sim_command(CLI::App& app) {
   sub->add_option("--texels-per-mm", o->texels_per_mm,
                   "Density of the ideal rectified textures (default 4)")
       ->check(CLI::PositiveNumber);
+  sub->add_flag("--truth-white", o->truth_white,
+               "Also store each lit frame's white reference (truth/white/: a perfect white diffuser's ideal texture)");
   sub->add_option("--seed", o->seed, "Noise and pose-jitter seed (default 1)")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")
@@ -72,6 +74,7 @@ Command add_sim_command(CLI::App& app) {
             if (o->bit_depth) c.sensor.bit_depth = o->bit_depth;
             if (!o->family.empty()) c.board.family = o->family;
             if (o->texels_per_mm > 0) c.truth_texels_per_mm = o->texels_per_mm;
+            if (o->truth_white) c.truth_white = true;
             if (o->seed >= 0) c.seed = std::uint64_t(o->seed);
             if (o->threads >= 0) c.threads = o->threads;
             ProgressOptions progress;

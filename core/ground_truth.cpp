@@ -42,6 +42,7 @@ void to_json(nlohmann::json& j, const FrameTruth& t) {
        {"light_dir", json_vec3(t.light_dir)},
        {"view_dir", json_vec3(t.view_dir)},
        {"texture", t.texture_file}};
+  if (!t.white_file.empty()) j["white"] = t.white_file;
 }
 
 void from_json(const nlohmann::json& j, FrameTruth& t) {
@@ -55,6 +56,7 @@ void from_json(const nlohmann::json& j, FrameTruth& t) {
   t.light_dir = json_vec3_field(j, "light_dir", ctx);
   t.view_dir = json_vec3_field(j, "view_dir", ctx);
   t.texture_file = json_field<std::string>(j, "texture", ctx);
+  t.white_file = json_field_or<std::string>(j, "white", "", ctx);
 }
 
 TruthWriter::TruthWriter(const fs::path& session_dir, const TruthHeader& header, bool resume)
@@ -71,16 +73,26 @@ TruthWriter::TruthWriter(const fs::path& session_dir, const TruthHeader& header,
 
 TruthWriter::~TruthWriter() = default;
 
-void TruthWriter::write(FrameTruth truth, const Image& ideal_texture) {
-  if (truth.texture_file.empty()) {
-    char name[40];
-    std::snprintf(name, sizeof name, "textures/%06ld.exr", truth.frame);
-    truth.texture_file = name;
-  }
+void TruthWriter::write(FrameTruth truth, const Image& ideal_texture, const Image* white_texture) {
+  auto name_of = [&](const char* folder) {
+    char name[48];
+    std::snprintf(name, sizeof name, "%s/%06ld.exr", folder, truth.frame);
+    return std::string(name);
+  };
+  if (truth.texture_file.empty()) truth.texture_file = name_of("textures");
   ImageWriteOptions exr;
   exr.depth = PixelDepth::Float;
   write_atomically(dir_ / truth.texture_file,
                    [&](const fs::path& tmp) { save_image(ideal_texture, tmp, exr); });
+  if (white_texture) {
+    if (truth.white_file.empty()) truth.white_file = name_of("white");
+    std::error_code ec;
+    fs::create_directories((dir_ / truth.white_file).parent_path(), ec);
+    if (ec) throw FileError(dir_ / truth.white_file, "cannot create directory: " + ec.message());
+    write_atomically(dir_ / truth.white_file, [&](const fs::path& tmp) { save_image(*white_texture, tmp, exr); });
+  } else {
+    truth.white_file.clear();
+  }
   records_->append(nlohmann::json(truth));
 }
 

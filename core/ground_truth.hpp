@@ -3,6 +3,8 @@
 //   truth.json      texture frame, true camera model, material, units of the ideal textures
 //   frames.jsonl    one record per frame (same `frame` index as the journal)
 //   textures/       the ideal rectified texture of each frame, linear float EXR
+//   white/          optional: the ideal texture of a perfect white diffuser in the same frame
+//                   (same light, view, exposure, vignetting), so reflectance = texture / white
 // A hardware session has no truth/; everything else about the two is the same.
 #include <filesystem>
 #include <map>
@@ -41,6 +43,9 @@ struct FrameTruth {
   Eigen::Vector3d light_dir{0, 0, 1};   // sample centre -> light, unit
   Eigen::Vector3d view_dir{0, 0, 1};    // sample centre -> camera centre, unit
   std::string texture_file;             // relative to truth/, "textures/000123.exr"
+  // Relative to truth/, "white/000123.exr"; empty: no white reference for this frame (older
+  // truth files have none; the record holds the key only when it is set).
+  std::string white_file;
 };
 
 void to_json(nlohmann::json& j, const TruthHeader& h);
@@ -56,8 +61,9 @@ class TruthWriter {
   ~TruthWriter();
   TruthWriter(const TruthWriter&) = delete;
   TruthWriter& operator=(const TruthWriter&) = delete;
-  // Stores the ideal texture (as float EXR) crash-safely, then appends the record.
-  void write(FrameTruth truth, const Image& ideal_texture);
+  // Stores the ideal texture (as float EXR) crash-safely, and the white reference when given (its
+  // file named in white_file), then appends the record: a record never names a missing file.
+  void write(FrameTruth truth, const Image& ideal_texture, const Image* white_texture = nullptr);
 
  private:
   std::filesystem::path dir_;

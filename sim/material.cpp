@@ -167,6 +167,19 @@ void make_cloth(MaterialField& m, std::uint64_t seed) {
   });
 }
 
+// ---- white: a flat Lambertian reference of known albedo (a Spectralon-like tile) --------------
+void make_white(MaterialField& m, double albedo) {
+  const SurfacePoint s{Vector3f::Constant(float(albedo)), Vector3f::Zero(), 1.0f};
+  for (int j = 0; j < m.ny(); ++j)
+    for (int i = 0; i < m.nx(); ++i) m.height_at(i, j) = 0, m.surface_at(i, j) = s;
+}
+
+std::string names_list() {
+  std::string list;
+  for (const auto& n : material_names()) list += (list.empty() ? "" : ", ") + n;
+  return list;
+}
+
 }  // namespace
 
 MaterialField::MaterialField(std::string name, double x0, double y0, double spacing, int nx, int ny)
@@ -222,10 +235,11 @@ void MaterialField::finish(double top_gap_mm) {
     }
 }
 
-std::vector<std::string> material_names() { return {"pebbles", "coins", "cloth"}; }
+std::vector<std::string> material_names() { return {"pebbles", "coins", "cloth", "white"}; }
 
 MaterialField make_material(const MaterialOptions& o, const RectMm& window) {
   if (!(o.spacing_mm > 0 && o.margin_mm >= 0)) throw Error("material: spacing must be positive");
+  if (!(o.white_albedo > 0 && o.white_albedo <= 1)) throw Error("material: white_albedo must be in (0, 1]");
   const double x0 = window.x0 - o.margin_mm, y0 = window.y0 - o.margin_mm;
   const int nx = int(std::ceil((window.width() + 2 * o.margin_mm) / o.spacing_mm)) + 1;
   const int ny = int(std::ceil((window.height() + 2 * o.margin_mm) / o.spacing_mm)) + 1;
@@ -233,7 +247,8 @@ MaterialField make_material(const MaterialOptions& o, const RectMm& window) {
   if (o.name == "pebbles") make_pebbles(m, o.seed);
   else if (o.name == "coins") make_coins(m, o.seed);
   else if (o.name == "cloth") make_cloth(m, o.seed);
-  else throw Error("unknown material '" + o.name + "' (built in: pebbles, coins, cloth)");
+  else if (o.name == "white") make_white(m, o.white_albedo);
+  else throw Error("unknown material '" + o.name + "' (built in: " + names_list() + ")");
   m.finish(o.top_gap_mm);
   return m;
 }

@@ -68,9 +68,11 @@ struct MaterialOptions {
   double margin_mm = 8;          // grid extends this far beyond the window (grazing rays)
   double top_gap_mm = 0.02;      // highest point sits this far below the board plane
   std::uint64_t seed = 1;        // layout of pebbles, coins, yarn irregularities
+  double white_albedo = 0.99;    // of `white`, the same in R, G and B (a reflectance standard)
 };
 
-std::vector<std::string> material_names();  // "pebbles", "coins", "cloth"
+// "pebbles", "coins", "cloth", and "white": a flat Lambertian reference (no relief, no lobe).
+std::vector<std::string> material_names();
 // Builds the named material over `window`; throws btfkit::Error for an unknown name.
 MaterialField make_material(const MaterialOptions& options, const RectMm& window);
 

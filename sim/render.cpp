@@ -12,8 +12,23 @@ using Eigen::Vector3d;
 using Eigen::Vector3f;
 constexpr float kInvPi = float(1.0 / 3.14159265358979323846);
 
+double Vignetting::at(const Vector3d& ray) const {
+  if (power == 0) return 1;
+  const double c = std::max(0.0, axis.dot(ray) / ray.norm());
+  return std::pow(c, power);
+}
+
 SampleSet::SampleSet(const Scene& scene, const Vector3d& eye, int width, int height,
-                     int supersampling, const RayFn& ray, int threads)
+                     int supersampling, const RayFn& ray, int threads, const Vignetting& vignetting)
+    : SampleSet(&scene, eye, width, height, supersampling, ray, threads, vignetting) {}
+
+SampleSet SampleSet::white_plane(const Vector3d& eye, int width, int height, int supersampling,
+                                 const RayFn& ray, int threads, const Vignetting& vignetting) {
+  return SampleSet(nullptr, eye, width, height, supersampling, ray, threads, vignetting);
+}
+
+SampleSet::SampleSet(const Scene* scene, const Vector3d& eye, int width, int height,
+                     int supersampling, const RayFn& ray, int threads, const Vignetting& vignetting)
     : width_(width), height_(height), samples_per_pixel_(supersampling * supersampling),
       pixels_(size_t(width) * size_t(height)) {
   const int s = supersampling;
@@ -35,23 +50,38 @@ SampleSet::SampleSet(const Scene& scene, const Vector3d& eye, int width, int hei
                                                  std::uint64_t(b * s + a));
           const Vector3d d = ray(x, y, (a + uniform01(key)) / s - 0.5,
                                  (b + uniform01(key ^ 0x632BE59BD9B4E019ull)) / s - 0.5);
-          const auto hit = scene.trace(eye, d);
+          const float vig = float(vignetting.at(d));
+          if (!scene) {  // the white plane: albedo 1 at z = 0, no specular lobe
+            if (d.z() >= 0 || eye.z() <= 0) continue;
+            const Vector3d p = eye - eye.z() / d.z() * d;
+            MaterialSample ms;
+            ms.point = p.cast<float>();
+            ms.normal = Vector3f::UnitZ();
+            ms.to_eye = (eye - p).normalized().cast<float>();
+            ms.diffuse = Vector3f::Constant(vig * kInvPi);
+            ms.specular = Vector3f::Zero();
+            ms.shininess = 1;
+            out.push_back(ms);
+            ++px.count;
+            continue;
+          }
+          const auto hit = scene->trace(eye, d);
           if (!hit) continue;  // looks above the horizon: black
           const Vector3d& p = hit->point;
           if (!hit->on_material) {
-            px.board_reflectance_sum += scene.board_reflectance(p.x(), p.y());
+            px.board_reflectance_sum += scene->board_reflectance(p.x(), p.y()) * vig;
             board_sum += p;
             ++board_count;
             continue;
           }
-          const MaterialField& m = scene.material();
+          const MaterialField& m = scene->material();
           const SurfacePoint sp = m.surface(p.x(), p.y());
           MaterialSample ms;
           ms.point = p.cast<float>();
           ms.normal = m.normal(p.x(), p.y());
           ms.to_eye = (eye - p).normalized().cast<float>();
-          ms.diffuse = sp.albedo * kInvPi;
-          ms.specular = sp.ks * ((sp.shininess + 8) / 8 * kInvPi);
+          ms.diffuse = sp.albedo * kInvPi * vig;
+          ms.specular = sp.ks * ((sp.shininess + 8) / 8 * kInvPi) * vig;
           ms.shininess = sp.shininess;
           out.push_back(ms);
           ++px.count;
@@ -80,14 +110,23 @@ Image SampleSet::shade(const PointLight& light) const {
   const Vector3f L = light.position_mm.cast<float>();
   const float intensity = float(light.intensity);
   const float norm = 1.0f / float(samples_per_pixel_);
+  // The beam: cos of the angle off the LED's axis (towards the origin) is w . L/|L|, w the unit
+  // vector from the lit point to the LED.
+  const float m = light.beam_exponent;
+  const Vector3f axis = L.normalized();
+  auto beam = [&](const Vector3f& w_unit) {
+    if (m == 0) return 1.0f;
+    const float c = std::max(0.0f, w_unit.dot(axis));
+    return m == 1 ? c : std::pow(c, m);
+  };
   for (size_t k = 0; k < pixels_.size(); ++k) {
     const Pixel& px = pixels_[k];
     Vector3f sum(0, 0, 0);
     if (px.board_reflectance_sum > 0) {
       const Vector3f w = L - px.board_point;
-      const float r2 = w.squaredNorm();
-      const float cos_i = std::max(0.0f, w.z() / std::sqrt(r2));
-      sum.setConstant(px.board_reflectance_sum * kInvPi * intensity * cos_i / r2);
+      const float r2 = w.squaredNorm(), r = std::sqrt(r2);
+      const float cos_i = std::max(0.0f, w.z() / r);
+      sum = light.rgb * (px.board_reflectance_sum * kInvPi * intensity * cos_i / r2 * beam(w / r));
     }
     for (std::uint32_t i = px.first; i < px.first + px.count; ++i) {
       const MaterialSample& ms = samples_[i];
@@ -100,7 +139,7 @@ Image SampleSet::shade(const PointLight& light) const {
       if (vis <= 0) continue;
       const float n_h = std::max(0.0f, ms.normal.dot((w + ms.to_eye).normalized()));
       const Vector3f f = ms.diffuse + ms.specular * std::pow(n_h, ms.shininess);
-      sum += f * (intensity * cos_i * vis / r2);
+      sum += f.cwiseProduct(light.rgb) * (intensity * cos_i * vis / r2 * beam(w));
     }
     sum *= norm;
     img.pixels[3 * k + 0] = sum.x();
@@ -126,30 +165,42 @@ Eigen::Vector2d UndistortTable::at(double px, double py) const {
   return (n_[k] * (1 - tx) + n_[k + 1] * tx) * (1 - ty) + (n_[k + w_ + 2] * (1 - tx) + n_[k + w_ + 3] * tx) * ty;
 }
 
+Vector3d optical_axis(const CameraPose& pose) { return pose.R.transpose() * Vector3d::UnitZ(); }
+
 SampleSet camera_samples(const Scene& scene, const CameraModel& camera, const CameraPose& pose,
-                         int supersampling, int threads) {
-  return camera_samples(scene, UndistortTable(camera, threads), pose, supersampling, threads);
+                         int supersampling, int threads, double vignetting_power) {
+  return camera_samples(scene, UndistortTable(camera, threads), pose, supersampling, threads, vignetting_power);
 }
 
 SampleSet camera_samples(const Scene& scene, const UndistortTable& table, const CameraPose& pose,
-                         int supersampling, int threads) {
+                         int supersampling, int threads, double vignetting_power) {
   const Eigen::Matrix3d Rt = pose.R.transpose();
   return SampleSet(scene, pose.centre(), table.width(), table.height(), supersampling,
                    [&](int x, int y, double sx, double sy) {
                      const Eigen::Vector2d n = table.at(x + sx, y + sy);
                      return Vector3d(Rt * Vector3d(n.x(), n.y(), 1.0));
                    },
-                   threads);
+                   threads, Vignetting{optical_axis(pose), vignetting_power});
 }
 
+namespace {
+SampleSet::RayFn texel_rays(const Vector3d& eye, const TextureFrame& frame) {
+  return [eye, &frame](int x, int y, double sx, double sy) {
+    const Eigen::Vector2d p = frame.mm_from_texel(x + sx, y + sy);
+    return Vector3d(Vector3d(p.x(), p.y(), 0.0) - eye);
+  };
+}
+}  // namespace
+
 SampleSet texture_samples(const Scene& scene, const Vector3d& eye, const TextureFrame& frame,
-                          int supersampling, int threads) {
-  return SampleSet(scene, eye, frame.width(), frame.height(), supersampling,
-                   [&](int x, int y, double sx, double sy) {
-                     const Eigen::Vector2d p = frame.mm_from_texel(x + sx, y + sy);
-                     return Vector3d(Vector3d(p.x(), p.y(), 0.0) - eye);
-                   },
-                   threads);
+                          int supersampling, int threads, const Vignetting& vignetting) {
+  return SampleSet(scene, eye, frame.width(), frame.height(), supersampling, texel_rays(eye, frame), threads, vignetting);
+}
+
+SampleSet white_texture_samples(const Vector3d& eye, const TextureFrame& frame, int supersampling, int threads,
+                                const Vignetting& vignetting) {
+  return SampleSet::white_plane(eye, frame.width(), frame.height(), supersampling, texel_rays(eye, frame), threads,
+                                vignetting);
 }
 
 void gaussian_blur(Image& image, double sigma) {

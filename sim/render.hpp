@@ -7,6 +7,8 @@
 //
 // Flat board sub-samples are summed per pixel, and shaded once at their centroid: irradiance from
 // a light hundreds of mm away varies negligibly across one pixel's footprint.
+//
+// Vignetting depends on the ray only, so it is a weight of each sub-sample, found with the view.
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -24,6 +26,18 @@ struct PointLight {
   Eigen::Vector3d position_mm;  // sample frame
   double intensity = 1;         // radiant intensity; irradiance = intensity * cos / r^2
   const ShadowMap* shadows = nullptr;  // visibility on the material; null = unshadowed
+  Eigen::Vector3f rgb{1, 1, 1};  // per-channel factor of the intensity (an LED's colour)
+  // Beam pattern: the intensity falls as cos^m of the angle between the LED's axis, which points
+  // at the sample centre (the origin), and the direction to the lit point. 0: isotropic.
+  float beam_exponent = 0;
+};
+
+// A lens's relative illumination: cos^power of the field angle, the angle between a ray and the
+// optical axis (natural vignetting: power 4). power 0: none.
+struct Vignetting {
+  Eigen::Vector3d axis{0, 0, -1};  // optical axis (unit), in the frame of the rays
+  double power = 0;
+  double at(const Eigen::Vector3d& ray) const;  // of a ray direction (any length)
 };
 
 class SampleSet {
@@ -31,7 +45,11 @@ class SampleSet {
   // Ray for sub-sample (sx, sy) of output pixel (x, y): direction from `eye` (sample frame).
   using RayFn = std::function<Eigen::Vector3d(int x, int y, double sx, double sy)>;
   SampleSet(const Scene& scene, const Eigen::Vector3d& eye, int width, int height,
-            int supersampling, const RayFn& ray, int threads);
+            int supersampling, const RayFn& ray, int threads, const Vignetting& vignetting = {});
+  // The same rays (and sub-sample jitter) meeting a perfect white Lambertian diffuser (albedo 1)
+  // filling the plane z = 0, unshadowed: the white reference of a view.
+  static SampleSet white_plane(const Eigen::Vector3d& eye, int width, int height, int supersampling,
+                               const RayFn& ray, int threads, const Vignetting& vignetting = {});
 
   // Radiance image (RGB, linear) under one light.
   Image shade(const PointLight& light) const;
@@ -50,6 +68,9 @@ class SampleSet {
     float board_reflectance_sum = 0;     // over board sub-samples
     Eigen::Vector3f board_point{0, 0, 0};  // their centroid
   };
+  // scene == nullptr: the white plane.
+  SampleSet(const Scene* scene, const Eigen::Vector3d& eye, int width, int height, int supersampling,
+            const RayFn& ray, int threads, const Vignetting& vignetting);
   int width_, height_, samples_per_pixel_;
   std::vector<Pixel> pixels_;
   std::vector<MaterialSample> samples_;
@@ -70,16 +91,23 @@ class UndistortTable {
   std::vector<Eigen::Vector2d> n_;  // (w + 2) x (h + 2), one pixel of border
 };
 
-// The camera's view: sub-sample rays through the (distorted) pixel grid.
+// The camera's view: sub-sample rays through the (distorted) pixel grid, vignetted as
+// cos^vignetting_power of each ray's angle to the pose's optical axis.
 SampleSet camera_samples(const Scene& scene, const CameraModel& camera, const CameraPose& pose,
-                         int supersampling, int threads);
+                         int supersampling, int threads, double vignetting_power = 0);
 // The same with the camera's table built already (many poses of one camera).
 SampleSet camera_samples(const Scene& scene, const UndistortTable& table, const CameraPose& pose,
-                         int supersampling, int threads);
+                         int supersampling, int threads, double vignetting_power = 0);
 // The ideal rectified texture: rays from the camera centre through each texel's footprint on the
-// board plane, so it is exactly what a perfect rectification of a perfect photo would give.
+// board plane, so it is exactly what a perfect rectification of a perfect photo would give
+// (vignetting: that camera's, of each ray from its centre).
 SampleSet texture_samples(const Scene& scene, const Eigen::Vector3d& eye, const TextureFrame& frame,
-                          int supersampling, int threads);
+                          int supersampling, int threads, const Vignetting& vignetting = {});
+// The white reference of the same texels: a perfect white diffuser in z = 0 (SampleSet::white_plane).
+SampleSet white_texture_samples(const Eigen::Vector3d& eye, const TextureFrame& frame, int supersampling,
+                                int threads, const Vignetting& vignetting = {});
+// The optical axis of a pose in the sample frame.
+Eigen::Vector3d optical_axis(const CameraPose& pose);
 
 // Separable Gaussian blur in place (defocus); sigma in pixels, 0 = none. Edges clamp.
 void gaussian_blur(Image& image, double sigma_px);

@@ -1,5 +1,6 @@
 #include "sim/sim_config.hpp"
 
+#include <algorithm>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -38,6 +39,18 @@ CameraModel SimCameraConfig::model_of(int index, std::uint64_t seed) const {
   return m;
 }
 
+std::vector<Eigen::Vector3d> SimDomeConfig::led_factors(int count, std::uint64_t seed) const {
+  std::vector<Eigen::Vector3d> f;
+  for (int i = 0; i < count; ++i) {
+    const std::uint64_t key = hash_combine(seed, 0x1ED00000ull + std::uint64_t(i));
+    // A relative spread as a normal factor, kept positive: an LED never goes dark or negative.
+    auto factor = [&](double sigma, int k) { return std::max(0.2, 1 + sigma * standard_normal(hash_combine(key, std::uint64_t(k)))); };
+    const double a = factor(intensity_spread, 0);
+    f.emplace_back(a * factor(colour_spread, 1), a * factor(colour_spread, 2), a * factor(colour_spread, 3));
+  }
+  return f;
+}
+
 std::vector<Eigen::Vector3d> SimDirectionsConfig::directions() const {
   return ring_directions(rings.empty() ? auto_rings(count, theta_max_deg) : rings);
 }
@@ -52,12 +65,24 @@ void SimConfig::validate() const {
   const SimCameraVariation& v = camera.variation;
   if (!(v.focal_fraction >= 0 && v.focal_fraction < 0.2 && v.principal_px >= 0 && v.k1 >= 0 && v.k2 >= 0 && v.p >= 0))
     throw Error("sim config: camera.variation fields must be >= 0 (focal_fraction < 0.2)");
-  sensor.validate();
+  try {
+    sensor.validate();
+  } catch (const Error& e) {
+    throw Error(std::string("sim config: ") + e.what());
+  }
   if (views.rings.empty() && views.count < 1) throw Error("sim config: views.count must be >= 1");
   if (dome.layout.rings.empty() && dome.layout.count < 1)
     throw Error("sim config: lights.count must be >= 1");
   if (!(dome.radius_mm > 0 && dome.intensity > 0))
     throw Error("sim config: lights.radius_mm and lights.intensity must be positive");
+  if (!(dome.intensity_spread >= 0 && dome.intensity_spread <= 0.5 && dome.colour_spread >= 0 && dome.colour_spread <= 0.5))
+    throw Error("sim config: lights.intensity_spread and lights.colour_spread must be in [0, 0.5]");
+  if (!(dome.beam_exponent >= 0 && dome.beam_exponent <= 100))
+    throw Error("sim config: lights.beam_exponent must be in [0, 100]");
+  if (!(camera.vignetting_power >= 0 && camera.vignetting_power <= 20))
+    throw Error("sim config: camera.vignetting_power must be in [0, 20]");
+  if (!(material.white_albedo > 0 && material.white_albedo <= 1))
+    throw Error("sim config: material.white_albedo must be in (0, 1]");
   if (turntable_deg.empty()) throw Error("sim config: turntable_deg needs at least one angle");
   if (!(truth_texels_per_mm > 0) || truth_supersampling < 1)
     throw Error("sim config: truth.texels_per_mm and truth.supersampling must be positive");
@@ -65,7 +90,11 @@ void SimConfig::validate() const {
     throw Error("sim config: shadow_spacing_mm must be >= material.spacing_mm");
   bool known = false;
   for (const auto& n : material_names()) known |= n == material.name;
-  if (!known) throw Error("sim config: unknown material '" + material.name + "' (built in: pebbles, coins, cloth)");
+  if (!known) {
+    std::string list;
+    for (const auto& n : material_names()) list += (list.empty() ? "" : ", ") + n;
+    throw Error("sim config: unknown material '" + material.name + "' (built in: " + list + ")");
+  }
   views.directions();
   dome.layout.directions();
   if (calibration) calibration->validate();
@@ -115,7 +144,7 @@ void to_json(json& j, const SimConfig& c) {
        {"threads", c.threads},
        {"material", {{"name", c.material.name}, {"seed", c.material.seed},
                      {"spacing_mm", c.material.spacing_mm}, {"margin_mm", c.material.margin_mm},
-                     {"top_gap_mm", c.material.top_gap_mm}}},
+                     {"top_gap_mm", c.material.top_gap_mm}, {"white_albedo", c.material.white_albedo}}},
        {"camera", {{"width", cam.width}, {"height", cam.height}, {"focal_px", cam.focal_px},
                    {"cx", cam.cx}, {"cy", cam.cy},
                    {"distortion", {{"k1", cam.distortion.k1}, {"k2", cam.distortion.k2},
@@ -124,23 +153,28 @@ void to_json(json& j, const SimConfig& c) {
                    {"supersampling", cam.supersampling}, {"blur_sigma_px", cam.blur_sigma_px},
                    {"distance_mm", cam.distance_mm}, {"pose_jitter_mm", cam.pose_jitter_mm},
                    {"pose_jitter_deg", cam.pose_jitter_deg}, {"frame_rate_hz", cam.frame_rate_hz},
+                   {"vignetting_power", cam.vignetting_power},
                    {"variation", {{"focal_fraction", cam.variation.focal_fraction},
                                   {"principal_px", cam.variation.principal_px}, {"k1", cam.variation.k1},
                                   {"k2", cam.variation.k2}, {"p", cam.variation.p}}}}},
        {"sensor", {{"exposure_us", s.exposure_us}, {"gain", s.gain}, {"full_well_e", s.full_well_e},
                    {"read_noise_e", s.read_noise_e}, {"e_per_radiance_s", s.e_per_radiance_s},
                    {"noise", s.noise}, {"bit_depth", s.bit_depth},
-                   {"transfer", s.transfer == Transfer::SRGB ? "srgb" : "linear"}}},
+                   {"transfer", s.transfer == Transfer::SRGB ? "srgb" : "linear"},
+                   {"black_level", s.black_level}, {"dark_current_e_per_s", s.dark_current_e_per_s},
+                   {"dark_current_spread", s.dark_current_spread}}},
        {"views", {{"count", c.views.count}, {"theta_max_deg", c.views.theta_max_deg},
                   {"rings", rings_json(c.views.rings)}}},
        {"lights", {{"count", c.dome.layout.count}, {"theta_max_deg", c.dome.layout.theta_max_deg},
                    {"rings", rings_json(c.dome.layout.rings)}, {"radius_mm", c.dome.radius_mm},
-                   {"intensity", c.dome.intensity}}},
+                   {"intensity", c.dome.intensity}, {"intensity_spread", c.dome.intensity_spread},
+                   {"colour_spread", c.dome.colour_spread}, {"beam_exponent", c.dome.beam_exponent}}},
        {"turntable_deg", c.turntable_deg},
        {"board", {{"family", b.family}, {"sample_width_mm", b.sample_width_mm},
                   {"sample_height_mm", b.sample_height_mm}, {"tag_size_mm", b.tag_size_mm},
                   {"gap_mm", b.gap_mm}, {"min_pitch_mm", b.min_pitch_mm}, {"first_id", b.first_id}}},
-       {"truth", {{"texels_per_mm", c.truth_texels_per_mm}, {"supersampling", c.truth_supersampling}}},
+       {"truth", {{"texels_per_mm", c.truth_texels_per_mm}, {"supersampling", c.truth_supersampling},
+                  {"white", c.truth_white}}},
        {"shadow_spacing_mm", c.shadow_spacing_mm}};
   if (c.calibration) j["calibration"] = *c.calibration;
 }
@@ -162,6 +196,7 @@ void update_from_json(SimConfig& c, const json& j) {
       f.get("spacing_mm", c.material.spacing_mm);
       f.get("margin_mm", c.material.margin_mm);
       f.get("top_gap_mm", c.material.top_gap_mm);
+      f.get("white_albedo", c.material.white_albedo);
     }
   }
   if (const json* cj = top.child("camera")) {
@@ -178,6 +213,7 @@ void update_from_json(SimConfig& c, const json& j) {
     f.get("pose_jitter_mm", cam.pose_jitter_mm);
     f.get("pose_jitter_deg", cam.pose_jitter_deg);
     f.get("frame_rate_hz", cam.frame_rate_hz);
+    f.get("vignetting_power", cam.vignetting_power);
     if (const json* v = f.child("variation")) {
       ConfigFields g(*v, "camera.variation");
       g.get("focal_fraction", cam.variation.focal_fraction);
@@ -205,6 +241,9 @@ void update_from_json(SimConfig& c, const json& j) {
     f.get("e_per_radiance_s", s.e_per_radiance_s);
     f.get("noise", s.noise);
     f.get("bit_depth", s.bit_depth);
+    f.get("black_level", s.black_level);
+    f.get("dark_current_e_per_s", s.dark_current_e_per_s);
+    f.get("dark_current_spread", s.dark_current_spread);
     std::string transfer = s.transfer == Transfer::SRGB ? "srgb" : "linear";
     f.get("transfer", transfer);
     if (transfer != "linear" && transfer != "srgb")
@@ -220,6 +259,9 @@ void update_from_json(SimConfig& c, const json& j) {
     read_directions(f, c.dome.layout, "lights");
     f.get("radius_mm", c.dome.radius_mm);
     f.get("intensity", c.dome.intensity);
+    f.get("intensity_spread", c.dome.intensity_spread);
+    f.get("colour_spread", c.dome.colour_spread);
+    f.get("beam_exponent", c.dome.beam_exponent);
   }
   if (const json* bj = top.child("board")) {
     ConfigFields f(*bj, "board");
@@ -240,6 +282,7 @@ void update_from_json(SimConfig& c, const json& j) {
     ConfigFields f(*tj, "truth");
     f.get("texels_per_mm", c.truth_texels_per_mm);
     f.get("supersampling", c.truth_supersampling);
+    f.get("white", c.truth_white);
   }
 }
 

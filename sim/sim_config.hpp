@@ -40,6 +40,8 @@ struct SimCameraConfig {
   double pose_jitter_deg = 0.3;  // and this much rotation
   double frame_rate_hz = 0;      // > 0: frames come at this rate, as from a streaming camera
   SimCameraVariation variation;  // cameras that differ
+  // Relative illumination cos^n of the field angle (natural vignetting: 4); 0 = none.
+  double vignetting_power = 0;
 
   CameraModel model() const;  // intrinsics with the defaults resolved
   // The true model of camera `index` of the rig: model() varied by `variation` (keyed by `seed`).
@@ -57,6 +59,16 @@ struct SimDomeConfig {
   SimDirectionsConfig layout{24, 75, {}};
   double radius_mm = 300;  // LEDs on a hemisphere of this radius (near field, 1/r^2 fall-off)
   double intensity = 1;    // 1: irradiance pi at normal incidence at the dome's radius
+  // LEDs of one batch differ: relative 1-sigma of each LED's radiant intensity, and of each of
+  // its R, G, B channels on top (drawn per LED from the config's seed; factors >= 0.2).
+  double intensity_spread = 0;
+  double colour_spread = 0;
+  // Beam pattern cos^m of the angle off the LED's axis (which points at the sample centre);
+  // 0 = isotropic, 1 = a Lambertian LED.
+  double beam_exponent = 0;
+
+  // Each LED's true RGB radiant intensity relative to `intensity`, for `count` LEDs.
+  std::vector<Eigen::Vector3d> led_factors(int count, std::uint64_t seed) const;
 };
 
 struct SimConfig {
@@ -72,6 +84,8 @@ struct SimConfig {
   BoardLayoutOptions board;
   double truth_texels_per_mm = 4;  // ideal texture density
   int truth_supersampling = 4;
+  // Each lit frame's truth also gets the ideal texture of a perfect white diffuser (truth/white/).
+  bool truth_white = false;
   double shadow_spacing_mm = 0.1;  // grid of the per-light visibility maps
   // Set: `btfkit sim` makes a calibration capture (sim/calibration_capture.hpp) with this camera
   // and sensor instead of a capture session; views, lights and the turntable are not used.

@@ -17,7 +17,7 @@ void SimCamera::set_pose(const Scene& scene, const CameraPose& pose) {
   pose_ = pose;
   view_.reset();  // free the previous view before tracing the next
   if (!rays_) rays_.emplace(model_, threads_);
-  view_.emplace(camera_samples(scene, *rays_, pose, supersampling_, threads_));
+  view_.emplace(camera_samples(scene, *rays_, pose, supersampling_, threads_, vignetting_power_));
 }
 
 void SimCamera::set_model(CameraModel model) {
@@ -33,11 +33,20 @@ Image SimCamera::capture(const std::optional<PointLight>& light, std::uint64_t s
   if (!view_) throw Error("simulated camera: capture before set_pose");
   Image radiance = light ? view_->shade(*light) : Image(model_.width, model_.height, 3);
   gaussian_blur(radiance, blur_sigma_px_);
-  return expose(radiance, sensor_, seed);
+  return expose(radiance, sensor_, seed, dark_pattern_);
 }
 
-SimDome::SimDome(std::vector<Eigen::Vector3d> positions_mm, double radius_mm, double intensity)
-    : positions_(std::move(positions_mm)), radiant_intensity_(intensity * kPi * radius_mm * radius_mm) {}
+SimDome::SimDome(std::vector<Eigen::Vector3d> positions_mm, double radius_mm, double intensity,
+                 std::vector<Eigen::Vector3d> rgb_factors, double beam_exponent)
+    : positions_(std::move(positions_mm)), radiant_intensity_(intensity * kPi * radius_mm * radius_mm),
+      rgb_(std::move(rgb_factors)), beam_exponent_(beam_exponent) {
+  if (rgb_.empty()) rgb_.assign(positions_.size(), Eigen::Vector3d::Ones());
+  if (rgb_.size() != positions_.size()) throw Error("simulated dome: one colour factor per LED");
+}
+
+PointLight SimDome::light(int led, const Eigen::Vector3d& position_mm, const ShadowMap* shadows) const {
+  return PointLight{position_mm, radiant_intensity_, shadows, rgb_factors(led).cast<float>(), float(beam_exponent_)};
+}
 
 void SimDome::switch_on(int led) {
   if (led < 0 || led >= size())

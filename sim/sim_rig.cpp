@@ -36,6 +36,9 @@ std::vector<Vector3d> led_positions(const SimConfig& c) {
   return p;
 }
 
+// Keys a camera's fixed dark-current pattern: the same in every frame of the camera.
+std::uint64_t dark_pattern_seed_of(std::uint64_t seed, int cam) { return hash_combine(seed, 0xDC500000ull + std::uint64_t(cam)); }
+
 void sleep_until(std::int64_t t_ns) {
   const timespec ts{time_t(t_ns / 1'000'000'000), long(t_ns % 1'000'000'000)};
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) {
@@ -86,8 +89,10 @@ SimRig::SimRig(const SimConfig& config, SimFaults faults)
     : config_((config.validate(), config)),
       faults_(faults),
       threads_(resolve_thread_count(config.threads)),
-      dome_(led_positions(config), config.dome.radius_mm, config.dome.intensity),
+      dome_(led_positions(config), config.dome.radius_mm, config.dome.intensity,
+            config.dome.led_factors(int(config.dome.layout.directions().size()), config.seed), config.dome.beam_exponent),
       renderer_(config.camera.model(), config.sensor, config.camera.supersampling, config.camera.blur_sigma_px, threads_) {
+  renderer_.set_vignetting_power(config_.camera.vignetting_power);
   const Board board = make_ring_board(config_.board);
   scene_ = std::make_unique<Scene>(board, make_material(config_.material, board.sample));
   const std::vector<Vector3d> view_dirs = config_.views.directions();
@@ -158,14 +163,19 @@ Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
     renderer_.set_pose(*scene_, true_poses_[size_t(view)]);
     traced_view_ = view;
   }
+  if (cam != dark_pattern_camera_) {  // the pattern belongs to the camera's sensor, in every view
+    const size_t values = size_t(config_.camera.width) * size_t(config_.camera.height) * 3;
+    renderer_.set_dark_pattern(dark_current_pattern(config_.sensor, values, dark_pattern_seed_of(config_.seed, cam)));
+    dark_pattern_camera_ = cam;
+  }
   renderer_.sensor() = sensor;
   std::optional<PointLight> light;
   const long lights = dome_.size();
   std::uint64_t key = std::uint64_t(view) * std::uint64_t(lights) + std::uint64_t(led);  // = the frame number
   if (led >= 0) {
     const int angle = angle_index(turntable_.angle_deg());
-    light = PointLight{turntable_rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led), dome_.radiant_intensity(),
-                       &shadows(angle, led)};
+    light = dome_.light(led, turntable_rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led),
+                        &shadows(angle, led));
   } else {  // dark frames: noise of their own, each shot of a view's dark frames its own
     if (view != dark_view_) dark_view_ = view, dark_shot_ = 0;
     key = hash_combine(0xDA4C000000ull + std::uint64_t(view), std::uint64_t(dark_shot_++));
@@ -183,29 +193,59 @@ TruthHeader SimRig::truth_header() const {
   if (config_.camera.variation.any())
     for (size_t i = 0; i < cameras_.size(); ++i) t.cameras[cameras_[i]->id()] = true_models_[i];
   t.material = config_.material.name;
-  t.extra = {{"value_per_radiance", config_.sensor.value_per_radiance()}};
+  const SensorConfig& s = config_.sensor;
+  nlohmann::json rgb = nlohmann::json::array();
+  for (int i = 0; i < dome_.size(); ++i) {
+    const Vector3d& f = dome_.rgb_factors(i);
+    rgb.push_back({f.x(), f.y(), f.z()});
+  }
+  t.extra = {{"value_per_radiance", s.value_per_radiance()},
+             {"led_intensity_rgb", rgb},
+             {"beam_exponent", config_.dome.beam_exponent},
+             {"black_level", s.black_level},
+             {"dark_current_e_per_s", s.dark_current_e_per_s},
+             {"dark_current_spread", s.dark_current_spread},
+             {"vignetting_power", config_.camera.vignetting_power}};
+  if (config_.material.name == "white") t.extra["white_albedo"] = config_.material.white_albedo;
   return t;
 }
 
 void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
   const CameraPose& pose = true_poses_.at(size_t(r.view));
-  std::shared_ptr<SampleSet> texels;
+  std::shared_ptr<const TruthView> texels;
   {
     std::lock_guard lock(truth_mutex_);
     auto it = texels_.find(r.view);
     if (it == texels_.end()) {
       while (texels_.size() >= 2) texels_.erase(texels_.begin());  // views come in order
-      texels = std::make_shared<SampleSet>(texture_samples(*scene_, pose.centre(), truth_header().texture,
-                                                            config_.truth_supersampling, threads_));
-      texels_[r.view] = texels;
+      // The true camera's vignetting, of each texel's ray from its centre.
+      const Vignetting vignetting{optical_axis(pose), config_.camera.vignetting_power};
+      const TextureFrame frame = truth_header().texture;
+      auto view = std::make_shared<TruthView>(TruthView{
+          texture_samples(*scene_, pose.centre(), frame, config_.truth_supersampling, threads_, vignetting), std::nullopt});
+      if (config_.truth_white)
+        view->white.emplace(white_texture_samples(pose.centre(), frame, config_.truth_supersampling, threads_, vignetting));
+      texels_[r.view] = texels = view;
     } else {
       texels = it->second;
     }
   }
   Image ideal;
+  std::optional<Image> white;
   if (r.light >= 0) {
-    ideal = texels->shade({r.light_pos_mm, dome_.radiant_intensity(), &shadows(angle_index(r.turntable_deg), r.light)});
-    for (float& px : ideal.pixels) px = float(px * config_.sensor.value_per_radiance() * r.exposure_us / config_.sensor.exposure_us);
+    // Frame units without black level or dark current: what a perfect dark subtraction leaves.
+    auto to_frame_units = [&](Image& img) {
+      for (float& px : img.pixels) px = float(px * config_.sensor.value_per_radiance() * r.exposure_us / config_.sensor.exposure_us);
+    };
+    const PointLight light = dome_.light(r.light, r.light_pos_mm, &shadows(angle_index(r.turntable_deg), r.light));
+    ideal = texels->ideal.shade(light);
+    to_frame_units(ideal);
+    if (texels->white) {
+      PointLight unshadowed = light;
+      unshadowed.shadows = nullptr;
+      white = texels->white->shade(unshadowed);
+      to_frame_units(*white);
+    }
   } else {
     const TextureFrame tf = truth_header().texture;
     ideal = Image(tf.width(), tf.height(), 3);
@@ -217,7 +257,7 @@ void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
   t.light_pos_mm = r.light_pos_mm;
   t.light_dir = r.light_dir;
   t.view_dir = pose.centre().normalized();
-  truth.write(t, ideal);
+  truth.write(t, ideal, white ? &*white : nullptr);
 }
 
 }  // namespace btfkit::sim

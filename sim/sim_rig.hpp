@@ -97,7 +97,13 @@ class SimRig {
   std::int64_t last_frame_ns_ = 0;
   std::mutex shadow_mutex_, truth_mutex_;
   std::map<std::pair<int, int>, std::unique_ptr<ShadowMap>> shadows_;
-  std::map<int, std::shared_ptr<SampleSet>> texels_;  // per view, the latest two
+  // The truth's texel rays of a view: into the scene, and onto the white reference plane.
+  struct TruthView {
+    SampleSet ideal;
+    std::optional<SampleSet> white;  // with truth_white
+  };
+  std::map<int, std::shared_ptr<const TruthView>> texels_;  // per view, the latest two
+  int dark_pattern_camera_ = -1;  // whose fixed dark-current pattern the renderer holds
 };
 
 }  // namespace btfkit::sim

@@ -147,6 +147,7 @@ TEST_CASE("built-in materials: relief as documented, below the sheet, varied alb
   const std::map<std::string, std::pair<double, double>> relief = {
       {"pebbles", {1.6, 2.0}}, {"coins", {1.2, 1.6}}, {"cloth", {0.25, 0.45}}};
   for (const auto& name : material_names()) {
+    if (name == "white") continue;  // the flat reference, below
     MaterialOptions o;
     o.name = name;
     o.spacing_mm = 0.1;
@@ -167,4 +168,23 @@ TEST_CASE("built-in materials: relief as documented, below the sheet, varied alb
   }
   CHECK_THROWS_WITH(make_material({.name = "velvet"}, {-1, -1, 1, 1}),
                     Catch::Matchers::Contains("unknown material 'velvet'"));
+}
+
+TEST_CASE("built-in materials: white is a flat, grey Lambertian reference of the configured albedo", "[sim][material]") {
+  MaterialOptions o;
+  o.name = "white";
+  o.spacing_mm = 0.1;
+  o.white_albedo = 0.97;
+  const MaterialField m = make_material(o, {-20, -20, 20, 20});
+  CHECK(m.min_height() == Approx(-o.top_gap_mm).margin(1e-7));
+  for (double y = -27; y <= 27; y += 0.73)
+    for (double x = -27; x <= 27; x += 0.73) {
+      REQUIRE(m.height(x, y) == Approx(-o.top_gap_mm).margin(1e-7));
+      REQUIRE(m.normal(x, y).isApprox(Eigen::Vector3f::UnitZ()));
+      const SurfacePoint sp = m.surface(x, y);
+      REQUIRE(sp.albedo.isApprox(Eigen::Vector3f::Constant(0.97f)));
+      REQUIRE(sp.ks.isZero());
+    }
+  o.white_albedo = 0;
+  CHECK_THROWS_WITH(make_material(o, {-1, -1, 1, 1}), Catch::Matchers::Contains("white_albedo"));
 }

@@ -1,5 +1,7 @@
 // The sensor model against its closed form: mean, shot plus read noise variance, clipping.
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -63,4 +65,72 @@ TEST_CASE("exposure: the same seed gives the same frame, another seed another", 
   SensorConfig s;
   CHECK(expose(in, s, 5).pixels == expose(in, s, 5).pixels);
   CHECK(expose(in, s, 5).pixels != expose(in, s, 6).pixels);
+}
+
+// --- black level, dark current and its fixed pattern (DSNU) -------------------------------------
+
+TEST_CASE("dark frames: black level plus Poisson dark current, mean and variance as the closed form, scaling with exposure", "[sim][sensor][dark]") {
+  SensorConfig s;
+  s.black_level = 0.01;
+  s.dark_current_e_per_s = 1000;
+  s.read_noise_e = 4;
+  const Image dark(200, 200, 3, 0.0f);
+  const double n = double(dark.pixels.size()), value_per_e = s.gain / s.full_well_e;
+  for (double exposure_us : {5000.0, 20000.0, 80000.0}) {  // 5, 20, 80 dark electrons: both noise branches
+    s.exposure_us = exposure_us;
+    const double d = s.dark_current_e_per_s * exposure_us * 1e-6;
+    const double expected_var = (d + s.read_noise_e * s.read_noise_e) * value_per_e * value_per_e;
+    double mean, var;
+    moments(expose(dark, s, 3), mean, var);
+    INFO("exposure " << exposure_us << " us: " << d << " dark electrons");
+    CHECK(s.dark_value() == Approx(s.black_level + d * value_per_e));
+    CHECK(std::abs(mean - s.dark_value()) < 4 * std::sqrt(expected_var / n));
+    CHECK(var == Approx(expected_var).epsilon(0.03));
+  }
+}
+
+TEST_CASE("dark frames: noise below the black level is kept, not clipped", "[sim][sensor][dark]") {
+  SensorConfig s;
+  s.black_level = 0.002;  // 40 electrons: read noise of 4 electrons never reaches 0
+  const Image dark(100, 100, 3, 0.0f);
+  const Image out = expose(dark, s, 9);
+  double mean, var;
+  moments(out, mean, var);
+  const float lowest = *std::min_element(out.pixels.begin(), out.pixels.end());
+  CHECK(lowest < s.black_level - 3 * s.read_noise_e / s.full_well_e);
+  CHECK(lowest > 0);
+  // Unclipped: the mean is the black level, the variance the read noise alone.
+  const double read_var = std::pow(s.read_noise_e / s.full_well_e, 2);
+  CHECK(std::abs(mean - s.black_level) < 4 * std::sqrt(read_var / double(out.pixels.size())));
+  CHECK(var == Approx(read_var).epsilon(0.03));
+}
+
+TEST_CASE("dark current pattern: log-normal factors of the configured sigma and mean 1, fixed by its seed", "[sim][sensor][dark]") {
+  SensorConfig s;
+  s.noise = false;
+  s.dark_current_e_per_s = 2000;
+  s.dark_current_spread = 0.5;
+  const Image dark(160, 120, 3, 0.0f);
+  const std::vector<float> f = dark_current_pattern(s, dark.pixels.size(), 77);
+  REQUIRE(f.size() == dark.pixels.size());
+  CHECK(f == dark_current_pattern(s, dark.pixels.size(), 77));
+  CHECK(f != dark_current_pattern(s, dark.pixels.size(), 78));
+  // Without noise each value is exactly the pattern's dark current.
+  const Image out = expose(dark, s, 1, f);
+  double log_mean = 0, log_var = 0, mean = 0;
+  for (size_t k = 0; k < f.size(); ++k) {
+    REQUIRE(out.pixels[k] == Approx(s.dark_value(f[k])).epsilon(1e-6));
+    const double v = std::log(f[k]);
+    log_mean += v, mean += f[k];
+  }
+  const double m = double(f.size());
+  log_mean /= m, mean /= m;
+  for (float x : f) log_var += std::pow(std::log(x) - log_mean, 2) / (m - 1);
+  // 57600 draws: the log's sd is within 1% of sigma, the mean factor within 1% of 1.
+  CHECK(std::sqrt(log_var) == Approx(s.dark_current_spread).epsilon(0.01));
+  CHECK(log_mean == Approx(-0.5 * s.dark_current_spread * s.dark_current_spread).margin(0.01));
+  CHECK(mean == Approx(1).epsilon(0.01));
+  s.dark_current_spread = 0;
+  CHECK(dark_current_pattern(s, 10, 77).empty());
+  CHECK_THROWS(expose(dark, s, 1, std::vector<float>(5, 1.0f)));
 }
