@@ -182,8 +182,12 @@ struct Preparation {
         why = e.what();
       }
     }
+    const std::string hint = subtract_dark || options.hdr.black_level > 0
+                                 ? ""
+                                 : "; no dark frame or black level was subtracted: does the sensor have a black level "
+                                   "(--black-level)?";
     throw Error("rectify: cannot estimate the gain and read noise of camera '" + camera + "' from its brackets (" +
-                why + "); give them (--gain, --read-noise)");
+                why + "); give them (--gain, --read-noise)" + hint);
   }
 };
 

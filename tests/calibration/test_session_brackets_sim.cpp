@@ -19,15 +19,21 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::vector<double> kBracket{5000, 20000, 80000};
+const std::vector<double> kBracket{2000, 16000, 128000};
 
 sim::SimConfig bracket_config() {
   sim::SimConfig c = test::small_sim_config();
-  c.material.name = "coins";  // specular: highlights clip at long exposures, velvet is dark
+  c.material.name = "pebbles";
   c.camera.width = 480;
   c.camera.height = 360;
   c.views.rings = {{0, 1, 0}, {40, 1, 30}};
   c.dome.layout = {3, 50, {}};
+  // A real sensor's dark: a black level (noise below it kept) and dark current with a fixed
+  // pattern, which grows with the exposure: each exposure needs its own dark frames.
+  c.sensor.black_level = 0.01;
+  c.sensor.dark_current_e_per_s = 200;
+  c.sensor.dark_current_spread = 0.5;
+  c.sensor.read_noise_e = 10;
   return c;
 }
 
@@ -37,7 +43,7 @@ struct Textures {
 };
 
 Textures rectify_inputs(const Session& s, const GroundTruth& truth, const calibration::SessionInputs& in,
-                        const fs::path& out) {
+                        const fs::path& out, const rectify::RectifyOptions& options = {}) {
   rectify::RectifiedSetHeader h;
   h.source_kind = "session";
   h.source = s.dir.string();
@@ -48,7 +54,7 @@ Textures rectify_inputs(const Session& s, const GroundTruth& truth, const calibr
   h.radiometry = in.radiometry;
   rectify::BatchOptions b;
   b.progress.enabled = false;
-  const rectify::BatchSummary summary = rectify::rectify_batch(in.inputs, h, out, {}, b, &truth);
+  const rectify::BatchSummary summary = rectify::rectify_batch(in.inputs, h, out, options, b, &truth);
   Textures t;
   t.dir = out;
   for (const auto& r : summary.records) {
@@ -96,17 +102,25 @@ TEST_CASE("a bracketed session with dark frames rectifies to one radiance textur
     CHECK(n.read_noise == Approx(config.sensor.read_noise_e / config.sensor.full_well_e * std::sqrt(1.5)).epsilon(0.08));
   }
   const Textures merged = rectify_inputs(s, truth, merged_in, dir.path / "merged");
+  // For comparison, the same merge with equal weights (a mean of the unclipped rates): noisier in
+  // the dark, where it gives the shortest exposure as much say as the longest.
+  calibration::SessionMergeOptions equal_weights;
+  equal_weights.hdr.weighting = calibration::HdrWeighting::Equal;
+  const Textures equal = rectify_inputs(s, truth, calibration::session_inputs(s, equal_weights), dir.path / "equal");
   std::vector<Textures> single;
   for (double t : kBracket) {
     const Session one = one_exposure(s, t);
     const calibration::SessionInputs in = calibration::session_inputs(one, {});
     REQUIRE(in.units == "value");
     REQUIRE(in.inputs.size() == 6);
-    single.push_back(rectify_inputs(one, truth, in, dir.path / ("single-" + std::to_string(int(t)))));
+    // The longest exposure clips the board's white: its corners fit worse than the default limit.
+    rectify::RectifyOptions lenient;
+    lenient.max_rms_px = 3;
+    single.push_back(rectify_inputs(one, truth, in, dir.path / ("single-" + std::to_string(int(t))), lenient));
   }
 
   // Per (view, LED): the ideal radiance per microsecond, the merge's, and each exposure's.
-  std::vector<double> ideal, estimate_merged;
+  std::vector<double> ideal, estimate_merged, estimate_equal;
   std::vector<std::vector<double>> estimate_single(kBracket.size());
   for (const auto& [index, rec] : merged.by_index) {
     const FrameTruth& ft = truth.frame(index);
@@ -114,6 +128,7 @@ TEST_CASE("a bracketed session with dark frames rectifies to one radiance textur
     const Image ideal_tex = load_image(truth.dir / ft.texture_file);
     const Image m = load_image(merged.dir / rec.texture);
     const Image mask = load_image(merged.dir / rec.mask);
+    const Image eq = load_image(equal.dir / equal.by_index.at(index).texture);
     std::vector<Image> singles;
     for (size_t e = 0; e < kBracket.size(); ++e) {
       const long frame = rec.sources[e]["frame"];
@@ -137,6 +152,7 @@ TEST_CASE("a bracketed session with dark frames rectifies to one radiance textur
           if (!(lo > 0 && hi <= 1.2f * lo)) continue;
           ideal.push_back(ideal_tex.at(x, y, c) / t0);
           estimate_merged.push_back(m.at(x, y, c));
+          estimate_equal.push_back(eq.at(x, y, c));
           // A single exposure's texel as it is, clipped or not: what that exposure alone measures.
           for (size_t e = 0; e < kBracket.size(); ++e) estimate_single[e].push_back(singles[e].at(x, y, c));
         }
@@ -145,7 +161,12 @@ TEST_CASE("a bracketed session with dark frames rectifies to one radiance textur
   REQUIRE(ideal.size() > 5000);
   std::vector<double> sorted = ideal;
   std::sort(sorted.begin(), sorted.end());
-  const double dark_below = sorted[sorted.size() / 5], bright_above = sorted[sorted.size() * 98 / 100];
+  // Dark: the darkest 20 % of values. Bright: values the longest exposure clips (0.98 of full
+  // scale, less the black level).
+  const double dark_below = sorted[sorted.size() / 5];
+  const double bright_above = (0.98 - config.sensor.black_level) / kBracket.back();
+  const long n_bright = long(sorted.end() - std::upper_bound(sorted.begin(), sorted.end(), bright_above));
+  REQUIRE(n_bright > 1000);
   auto errors = [&](const std::vector<double>& est) {
     double sq_d = 0, sum_d = 0, sq_b = 0, sum_b = 0;
     long n_d = 0, n_b = 0;
@@ -158,11 +179,14 @@ TEST_CASE("a bracketed session with dark frames rectifies to one radiance textur
                         std::sqrt(sq_b / double(n_b)) / (sum_b / double(n_b))};
   };
   const RegionErrors em = errors(estimate_merged);
-  std::printf("bracketed session, relative RMS error against the ideal textures (darkest 20%% / brightest 2%% of values):\n");
-  std::printf("  merged %8.0f-%.0f us  dark %.4f  bright %.4f\n", kBracket.front(), kBracket.back(), em.dark, em.bright);
+  std::printf("bracketed session, relative RMS error against the ideal textures (darkest 20%% / clipped at the longest exposure):\n");
+  const RegionErrors ee = errors(estimate_equal);
+  std::printf("  merged %.0f-%.0f us       dark %.4f  bright %.4f\n", kBracket.front(), kBracket.back(), em.dark, em.bright);
+  std::printf("  merged, equal weights    dark %.4f  bright %.4f\n", ee.dark, ee.bright);
+  CHECK(em.dark < ee.dark);
   for (size_t e = 0; e < kBracket.size(); ++e) {
     const RegionErrors es = errors(estimate_single[e]);
-    std::printf("  single %8.0f us     dark %.4f  bright %.4f\n", kBracket[e], es.dark, es.bright);
+    std::printf("  single %6.0f us           dark %.4f  bright %.4f\n", kBracket[e], es.dark, es.bright);
     CHECK(em.dark < es.dark);
     CHECK(em.bright < es.bright);
   }
