@@ -87,7 +87,7 @@ Command add_calibrate_command(CLI::App& app) {
     calibration::CameraCalibrationOptions c;
   };
   auto o = std::make_shared<Options>();
-  CLI::App* sub = app.add_subcommand("calibrate", "Calibrate the rig: camera intrinsics and distortion");
+  CLI::App* sub = app.add_subcommand("calibrate", "Calibrate the rig: camera intrinsics and distortion, radiometry");
   sub->require_subcommand(1);
   CLI::App* cam = sub->add_subcommand(
       "camera", "Intrinsics and lens distortion from photos of a board (tags or chessboard), with uncertainty");
@@ -115,7 +115,9 @@ Command add_calibrate_command(CLI::App& app) {
   cam->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   cam->add_flag("--json", o->json, "Print the whole report as JSON on stdout");
   cam->add_flag("--quiet,-q", o->quiet, "No progress output");
-  return {sub, [o] {
+  const std::function<int()> radiometry = add_calibrate_radiometry(*sub);
+  return {sub, [o, cam, radiometry] {
+            if (!cam->parsed()) return radiometry();
             const Board board = load_board(o->board);
             std::vector<fs::path> files;
             for (const auto& in : rectify::inputs_from_images(o->images)) files.push_back(in.path);

@@ -8,7 +8,8 @@
 #include "cli/commands.hpp"
 #include "cli/format.hpp"
 #include "core/error.hpp"
-#include "calibration/session_brackets.hpp"
+#include "calibration/session_rectification.hpp"
+#include "core/radiometry_model.hpp"
 #include "core/json_io.hpp"
 #include "rectify/batch.hpp"
 
@@ -161,8 +162,8 @@ Command add_rectify_command(CLI::App& app) {
     int size = 0, threads = 0;
     bool force = false, json = false, quiet = false, no_refine = false, no_dark = false;
     rectify::RectifyOptions r;
-    calibration::SessionMergeOptions merge;
-    double gain = 0, read_noise = 0;
+    std::string radiometry;
+    double gain = 0, read_noise = 0, black_level = 0, white_level = 1;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("rectify", "Rectify photos onto the sample's texture frame (AprilTag board)");
@@ -199,11 +200,15 @@ Command add_rectify_command(CLI::App& app) {
   sub->add_option("--min-inside", o->r.min_inside_fraction, "Less of the texture inside the photo: rejected (default 0.5)")
       ->check(CLI::Range(0.0, 1.0));
   sub->add_flag("--no-refine", o->no_refine, "Use the detector's corners and DLT only (for comparison)");
+  sub->add_option("--radiometry", o->radiometry,
+                  "Radiometric calibration (btfkit calibrate radiometry): textures become reflectance, 1 = a perfect "
+                  "white diffuser")
+      ->check(CLI::ExistingFile);
   sub->add_flag("--no-dark", o->no_dark, "Do not subtract the session's dark frames (they are never rectified)");
-  sub->add_option("--black-level", o->merge.hdr.black_level,
+  sub->add_option("--black-level", o->black_level,
                   "Black level to subtract when the session has no dark frames (fraction of full scale, default 0)")
       ->check(CLI::Range(0.0, 0.999));
-  sub->add_option("--white-level", o->merge.hdr.white_level,
+  sub->add_option("--white-level", o->white_level,
                   "Value at which the sensor clips (fraction of full scale, default 1)")
       ->check(CLI::PositiveNumber);
   sub->add_option("--gain", o->gain,
@@ -220,57 +225,68 @@ Command add_rectify_command(CLI::App& app) {
   return {sub, [o] {
             if (o->session.empty() == o->images.empty())
               throw Error("rectify: give either a SESSION_DIR or --images (see btfkit rectify --help)");
-            rectify::RectifiedSetHeader header;
-            std::vector<rectify::BatchInput> inputs;
-            std::optional<GroundTruth> truth;
+            if (o->images.empty() == false && o->board.empty()) throw Error("rectify: --images needs --board");
+            if (!o->radiometry.empty() && o->session.empty())
+              throw Error("rectify: --radiometry needs a SESSION_DIR (the LEDs and exposures come from its records)");
             std::optional<CameraModel> shared;
             if (!o->camera.empty()) shared = read_json_file_as<CameraModel>(o->camera);
-            std::optional<Session> session;  // the inputs read it when they are prepared
+            std::optional<RadiometryModel> radiometry;
+            if (!o->radiometry.empty()) radiometry = read_json_file_as<RadiometryModel>(o->radiometry);
+            const Board board = o->board.empty() ? Board{} : load_board(o->board);
+            const RectMm* sample = o->board.empty() ? nullptr : &board.sample;
+            std::unique_ptr<calibration::SessionRectification> job;
             if (!o->session.empty()) {
-              const Session& s = session.emplace(read_session(o->session));
-              header.source_kind = "session";
-              header.source = o->session;
-              header.board = o->board.empty() ? s.board : load_board(o->board);
-              header.cameras = rectify::session_camera_models(s.header, shared);
-              header.camera_source = shared ? "file" : "session";
-              if (o->gain > 0) o->merge.hdr.gain = o->gain;
-              if (o->read_noise > 0) o->merge.hdr.read_noise = o->read_noise;
-              o->merge.hdr.threads = o->threads;
-              o->merge.use_dark_frames = !o->no_dark;
-              calibration::SessionInputs prepared = calibration::session_inputs(s, o->merge);
-              inputs = std::move(prepared.inputs);
-              header.units = prepared.units;
-              header.radiometry = prepared.radiometry;
-              if (s.has_ground_truth) truth = read_ground_truth(o->session);
+              calibration::SessionRectificationOptions so;
+              if (o->gain > 0) so.merge.hdr.gain = o->gain;
+              if (o->read_noise > 0) so.merge.hdr.read_noise = o->read_noise;
+              so.merge.hdr.black_level = o->black_level;
+              so.merge.hdr.white_level = o->white_level;
+              so.merge.hdr.threads = o->threads;
+              so.merge.use_dark_frames = !o->no_dark;
+              if (!o->board.empty()) so.board = board;
+              so.camera = shared;
+              so.camera_file = o->camera;
+              job = calibration::prepare_session_rectification(o->session, so);
+              sample = &job->header.board.sample;
             } else {
-              if (o->board.empty()) throw Error("rectify: --images needs --board");
-              header.source_kind = "images";
-              header.source = o->images;
-              header.board = load_board(o->board);
-              if (shared) header.cameras["camera"] = *shared;  // plain photos: one camera, id "camera"
-              header.camera_source = shared ? "file" : "none";
-              inputs = rectify::inputs_from_images(o->images);
+              job = std::make_unique<calibration::SessionRectification>();
+              rectify::RectifiedSetHeader& h = job->header;
+              h.source_kind = "images";
+              h.source = o->images;
+              h.board = board;
+              if (shared) h.cameras["camera"] = *shared;  // plain photos: one camera, id "camera"
+              h.camera_source = shared ? "file" : "none";
+              if (shared) h.options["camera_file"] = o->camera;
+              job->inputs = rectify::inputs_from_images(o->images);
             }
-            const RectMm& sample = header.board.sample;
-            const double tpm = o->size > 0 ? o->size / sample.width() : (o->texels_per_mm > 0 ? o->texels_per_mm : 4.0);
-            header.texture = {sample, tpm};
+            rectify::RectifiedSetHeader& header = job->header;
+            const double tpm = o->size > 0 ? o->size / sample->width() : (o->texels_per_mm > 0 ? o->texels_per_mm : 4.0);
+            header.texture = {*sample, tpm};
             header.texture_format = o->format;
             if (o->no_refine) o->r.refine_corners = o->r.refine_homography = false;
+            const nlohmann::json camera_file = header.options.value("camera_file", nlohmann::json());
             header.options = options_json(o->r);
-            if (shared) header.options["camera_file"] = o->camera;
+            if (!camera_file.is_null()) header.options["camera_file"] = camera_file;
             rectify::BatchOptions b;
             b.threads = o->threads;
             b.force = o->force;
             b.max_view_deviation_deg = o->max_view_deviation;
             b.progress.enabled = !o->quiet;
+            if (radiometry) {
+              b.radiometry = &*radiometry;
+              header.units = "reflectance";
+              if (!header.radiometry.is_object()) header.radiometry = nlohmann::json::object();
+              header.radiometry["normalisation"] = {{"file", o->radiometry}, {"model", *radiometry}};
+            }
             if (header.units != "value" && header.texture_format != "exr")
-              throw Error("rectify: merged brackets are radiance per microsecond, far below 16-bit steps: "
-                          "use --format exr");
-            const auto summary = rectify::rectify_batch(inputs, header, o->out, o->r, b, truth ? &*truth : nullptr);
+              throw Error("rectify: textures in " + header.units + " (merged brackets are radiance per microsecond) "
+                          "need float files: use --format exr");
+            const GroundTruth* truth = job->truth ? &*job->truth : nullptr;
+            const auto summary = rectify::rectify_batch(job->inputs, header, o->out, o->r, b, truth);
             if (o->json)
               std::printf("%s\n", summary_json(summary, o->out, o->max_view_deviation, header).dump(2).c_str());
             else
-              print_summary(summary, o->out, header.board.tags.size(), truth.has_value(), o->max_view_deviation);
+              print_summary(summary, o->out, header.board.tags.size(), truth != nullptr, o->max_view_deviation);
             return 0;
           }};
 }

@@ -10,6 +10,7 @@
 #include "core/error.hpp"
 #include "core/parallel.hpp"
 #include "rectify/pose.hpp"
+#include "rectify/reflectance.hpp"
 #include "rectify/truth_check.hpp"
 
 namespace btfkit::rectify {
@@ -102,6 +103,11 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
                            const fs::path& out_dir, const RectifyOptions& options,
                            const BatchOptions& batch, const GroundTruth* truth) {
   const auto start = std::chrono::steady_clock::now();
+  // What can be refused is refused before anything is written.
+  for (const auto& in : inputs) {
+    const std::string camera = camera_id(in, header);
+    if (batch.radiometry) check_reflectance_input(*batch.radiometry, in.context, camera, in.source);
+  }
   RectifiedSetWriter writer(out_dir, header, batch.force);
   std::vector<const BatchInput*> todo;
   std::vector<std::string> cameras;  // per todo entry
@@ -144,18 +150,31 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
       const auto t0 = std::chrono::steady_clock::now();
       r = rectifiers[size_t(w)]->rectify(photo, header.camera_of(rec.camera),
                                          prepared.valid.empty() ? nullptr : &prepared.valid);
+      if (batch.radiometry && r.quality.accepted)
+        to_reflectance(r.texture, r.mask, header.texture, *batch.radiometry, in.context, rec.camera);
       rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (truth && !r.corners.empty()) {
         const FrameTruth& t = truth->frame(in.index);
-        const Image ideal = load_image(truth->dir / t.texture_file);
-        const TruthErrors e = compare_with_truth(r, t, truth->header.camera_of(rec.camera), header.board.sample, &ideal,
-                                                 in.truth_scale);
+        Image ideal = load_image(truth->dir / t.texture_file);
+        double truth_scale = in.truth_scale;
+        if (batch.radiometry) {  // the truth's reflectance: the ideal over the ideal of a white diffuser
+          if (t.white_file.empty()) {
+            ideal = Image();
+          } else {
+            const Image white = load_image(truth->dir / t.white_file);
+            for (size_t k = 0; k < ideal.pixels.size() && k < white.pixels.size(); ++k)
+              ideal.pixels[k] = white.pixels[k] > 0 ? ideal.pixels[k] / white.pixels[k] : 0.0f;
+          }
+          truth_scale = 1;
+        }
+        const TruthErrors e = compare_with_truth(r, t, truth->header.camera_of(rec.camera), header.board.sample,
+                                                 ideal.empty() ? nullptr : &ideal, truth_scale);
         std::vector<double> c = e.corner_errors_px;
         std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
         rec.truth = {{"homography_error_px", e.homography_px},
                      {"corner_error_median_px", c.empty() ? 0.0 : c[c.size() / 2]}};
         if (!r.texture.empty() && ideal.width == r.texture.width && ideal.height == r.texture.height)
-          rec.truth["texture_psnr_db"] = e.texture_psnr_db;  // else not compared (another texel density)
+          rec.truth["texture_psnr_db"] = e.texture_psnr_db, rec.truth["texture_rmse"] = e.texture_rmse;  // else not compared (another texel density)
         if (r.pose) {
           rec.truth["view_dir_error_deg"] = angle_deg(view_direction(*r.pose), t.view_dir);
           rec.truth["camera_centre_error_mm"] = (r.pose->centre() - t.pose.centre()).norm();

@@ -10,6 +10,7 @@
 
 #include "core/ground_truth.hpp"
 #include "core/progress.hpp"
+#include "core/radiometry_model.hpp"
 #include "core/session.hpp"
 #include "rectify/rectified_set.hpp"
 
@@ -62,6 +63,9 @@ struct BatchOptions {
   // A measured view direction further than this from the nominal one (the session's) is flagged
   // in the summary (a camera that was bumped, or a wrong rig file); never a rejection.
   double max_view_deviation_deg = 2;
+  // Set: every texture is divided by the white of this radiometric calibration (reflectance;
+  // rectify/reflectance.hpp). The header's units should then say "reflectance".
+  const RadiometryModel* radiometry = nullptr;
   ProgressOptions progress;
 };
 
@@ -76,7 +80,8 @@ struct BatchSummary {
 
 // `truth`, when given (a simulated session), adds errors against it to each record (using the
 // true model of each frame's camera). Throws btfkit::Error before any work when an input names a
-// camera the header has no model for (while it has models for others).
+// camera the header has no model for (while it has models for others), or one that the
+// radiometric calibration cannot normalise.
 BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHeader header,
                            const std::filesystem::path& out_dir, const RectifyOptions& options,
                            const BatchOptions& batch, const GroundTruth* truth = nullptr);

@@ -177,12 +177,14 @@ void to_json(json& j, const SimConfig& c) {
                   {"white", c.truth_white}}},
        {"shadow_spacing_mm", c.shadow_spacing_mm}};
   if (c.calibration) j["calibration"] = *c.calibration;
+  if (c.noise_seed != 0) j["noise_seed"] = c.noise_seed;  // absent when unset: older sessions' headers stay the same
 }
 
 void update_from_json(SimConfig& c, const json& j) {
   ConfigFields top(j, "");
   top.get("rig_name", c.rig_name);
   top.get("seed", c.seed);
+  top.get("noise_seed", c.noise_seed);
   top.get("threads", c.threads);
   top.get("turntable_deg", c.turntable_deg);
   top.get("shadow_spacing_mm", c.shadow_spacing_mm);

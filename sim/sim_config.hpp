@@ -74,7 +74,12 @@ struct SimDomeConfig {
 struct SimConfig {
   std::string rig_name = "btfkit simulated rig";
   MaterialOptions material;
-  std::uint64_t seed = 1;  // noise and pose jitter; the material layout has its own seed
+  // The rig's own variation (pose jitter, camera and LED spreads, dark-current pattern) and, unless
+  // noise_seed is set, the noise; the material layout has its own seed.
+  std::uint64_t seed = 1;
+  // Set (not 0): the noise of the frames comes from this instead, so two sessions on one rig (the
+  // same `seed`: the same cameras, poses and LEDs) have independent noise.
+  std::uint64_t noise_seed = 0;
   int threads = 0;         // 0: all cores
   SimCameraConfig camera;
   SensorConfig sensor;

@@ -183,7 +183,7 @@ Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
   // Frames of a bracket at other exposures get noise of their own (the configured exposure keeps
   // the plain key, so single-exposure sessions are numbered as they always were).
   if (sensor.exposure_us != config_.sensor.exposure_us) key = hash_combine(key, std::uint64_t(std::llround(sensor.exposure_us * 1000)));
-  return renderer_.capture(light, hash_combine(config_.seed, key));
+  return renderer_.capture(light, hash_combine(config_.noise_seed ? config_.noise_seed : config_.seed, key));
 }
 
 TruthHeader SimRig::truth_header() const {
