@@ -25,6 +25,7 @@ struct HdrCommandOptions {
   std::vector<std::string> images;
   std::vector<double> exposures_us;
   std::string dark, out, transfer = "auto";
+  std::vector<std::string> darks;  // one per image
   double black_level_dn = 0, white_level_dn = -1, gain_dn = 0, read_noise_dn = 0, margin = 0.02;
   int bits = 16, threads = 0;
   bool json = false, quiet = false;
@@ -102,8 +103,15 @@ Command add_hdr_command(CLI::App& app) {
       ->delimiter(',');
   auto* dark = sub->add_option("--dark", o->dark, "Dark frame to subtract (a mean of dark frames, same size)")
                    ->check(CLI::ExistingFile);
+  auto* darks = sub->add_option("--darks", o->darks,
+                                "One dark frame per photo, in their order, comma-separated (dark current grows with the "
+                                "exposure: each exposure's own mean dark frame)")
+                    ->delimiter(',')
+                    ->excludes(dark)
+                    ->check(CLI::ExistingFile);
   sub->add_option("--black-level", o->black_level_dn, "Black level to subtract, DN at --bits (default 0)")
       ->excludes(dark)
+      ->excludes(darks)
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--white-level", o->white_level_dn, "Clipping level, DN at --bits (default: full scale)")
       ->check(CLI::PositiveNumber);
@@ -143,6 +151,7 @@ Command add_hdr_command(CLI::App& app) {
             images.reserve(o->images.size());
             for (const auto& f : o->images) images.push_back(load_image(f, load));
             if (!o->dark.empty()) h.dark = load_image(o->dark, load);
+            for (const auto& f : o->darks) h.darks.push_back(load_image(f, load));
             const calibration::HdrResult r = calibration::merge_bracket(images, o->exposures_us, h);
 
             Image counts = r.samples_used;  // 8-bit PNG of the count itself: DN = samples used

@@ -183,3 +183,44 @@ TEST_CASE("btfkit hdr decodes 8-bit sRGB brackets to linear before merging", "[c
     CHECK(sum / (kHeight - 8) / truth(x, 8) == Approx(1).epsilon(0.05));
   }
 }
+
+TEST_CASE("btfkit hdr --darks: each exposure less its own dark frame (dark current grows with t)", "[cli][hdr]") {
+  btfkit::test::TempDir dir("cli-hdr-darks");
+  const double t_us[] = {250, 1000, 4000};
+  std::string images, darks;
+  btfkit::ImageWriteOptions exr;
+  exr.depth = btfkit::PixelDepth::Float;
+  for (int i = 0; i < 3; ++i) {
+    // Noiseless: black 0.03 plus 2e-6 per us of dark current, plus t X.
+    const double black = kBlack + 2e-6 * t_us[i];
+    Image photo(kWidth, kHeight, 1), dark(kWidth, kHeight, 1, float(black));
+    for (int y = 0; y < kHeight; ++y)
+      for (int x = 0; x < kWidth; ++x) photo.at(x, y) = float(std::min(1.0, black + t_us[i] * truth(x, y)));
+    const std::string p = (dir / ("p" + std::to_string(i) + ".exr")).string(), d = (dir / ("d" + std::to_string(i) + ".exr")).string();
+    btfkit::save_image(photo, p, exr);
+    btfkit::save_image(dark, d, exr);
+    images += " " + p;
+    if (i > 0) darks += ",";
+    darks += d;
+  }
+  const std::string common = "hdr --images" + images + " --exposures-us 250,1000,4000 --gain 0.6 --read-noise 3 --json --out ";
+  auto r = run_btfkit(common + (dir / "m.exr").string() + " --darks " + darks, dir.path);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const Image merged = btfkit::load_image(dir / "m.exr");
+  double worst = 0;
+  for (int x = 4; x < kWidth; ++x) worst = std::max(worst, std::abs(merged.at(x, 40) / truth(x, 40) - 1));
+  CHECK(worst < 1e-3);
+  // One dark frame (the longest's) for all: the short exposures' black is off by 7.5e-3, 30 times
+  // the darkest pixels' signal at 250 us; the merge is then off far more than the test allows.
+  r = run_btfkit(common + (dir / "one.exr").string() + " --dark " + (dir / "d2.exr").string(), dir.path);
+  REQUIRE(r.code == 0);
+  const Image wrong = btfkit::load_image(dir / "one.exr");
+  double worst_wrong = 0;
+  for (int x = 4; x < kWidth; ++x) worst_wrong = std::max(worst_wrong, std::abs(wrong.at(x, 40) / truth(x, 40) - 1));
+  CHECK(worst_wrong > 0.01);
+  r = run_btfkit(common + (dir / "bad.exr").string() + " --darks " + darks.substr(0, darks.rfind(',')), dir.path);
+  CHECK(r.code == 1);
+  CHECK_THAT(r.err, Contains("2 dark frames for 3 images"));
+  CHECK_FALSE(fs::exists(dir / "bad.exr"));
+}

@@ -66,3 +66,30 @@ TEST_CASE("warp: texels outside the photo are invalid, saturated ones masked", "
   CHECK(w.clipped_texels > 0);
   CHECK(w.inside_fraction > w.valid_fraction);
 }
+
+TEST_CASE("warp: a merged photo's own validity replaces the value threshold", "[rectify][warp]") {
+  // Radiance per microsecond: values far from [0, 1], some above the 0.999 threshold on purpose.
+  Image photo(100, 100, 1, 2.5f);
+  Image valid(100, 100, 1, 1.0f);
+  for (int y = 0; y < 100; ++y)
+    for (int x = 60; x < 100; ++x) valid.at(x, y) = 0;  // clipped in every exposure, right strip
+  const TextureFrame frame{{-10, -10, 10, 10}, 1};
+  Eigen::Matrix3d H;  // 1 mm = 4 px, the sample spans x 10..90 px
+  H << 4, 0, 50, 0, -4, 50, 0, 0, 1;
+  const WarpResult w = warp_to_texture(photo, H, nullptr, frame, {}, &valid);
+  for (int r = 0; r < 20; ++r)
+    for (int c = 0; c < 20; ++c) {
+      const double x_px = 50 + 4 * (-10 + c + 0.5);  // footprint x_px +- 2, bilinear taps 1 px further
+      if (x_px + 3 <= 60) {
+        CHECK(w.mask.at(c, r) == 1);
+        CHECK(w.texture.at(c, r) == Approx(2.5));
+      } else if (x_px - 2 >= 60) {
+        CHECK(w.mask.at(c, r) == 0);
+      }
+    }
+  CHECK(w.clipped_texels == 20 * 8);  // columns from x = 58 px: 8 of 20 touch the strip
+  // Without it, every texel is "saturated" by the threshold: the reason the validity exists.
+  CHECK(warp_to_texture(photo, H, nullptr, frame).clipped_texels == 400);
+  Image wrong(50, 50, 1, 1.0f);
+  CHECK_THROWS_WITH(warp_to_texture(photo, H, nullptr, frame, {}, &wrong), Catch::Matchers::Contains("validity"));
+}
