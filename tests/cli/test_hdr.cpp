@@ -196,7 +196,9 @@ TEST_CASE("btfkit hdr --darks: each exposure less its own dark frame (dark curre
     Image photo(kWidth, kHeight, 1), dark(kWidth, kHeight, 1, float(black));
     for (int y = 0; y < kHeight; ++y)
       for (int x = 0; x < kWidth; ++x) photo.at(x, y) = float(std::min(1.0, black + t_us[i] * truth(x, y)));
-    const std::string p = (dir / ("p" + std::to_string(i) + ".exr")).string(), d = (dir / ("d" + std::to_string(i) + ".exr")).string();
+    const char* photo_names[] = {"p0.exr", "p1.exr", "p2.exr"};
+    const char* dark_names[] = {"d0.exr", "d1.exr", "d2.exr"};
+    const std::string p = (dir / photo_names[i]).string(), d = (dir / dark_names[i]).string();
     btfkit::save_image(photo, p, exr);
     btfkit::save_image(dark, d, exr);
     images += " " + p;
