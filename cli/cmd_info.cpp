@@ -113,7 +113,7 @@ int rectified_info(const fs::path& dir, bool as_json) {
                         {"texture_width", t.width()},  {"texture_height", t.height()},
                         {"texels_per_mm", t.texels_per_mm}, {"corner_rms_median_px", median_rms},
                         {"cameras", set.header.cameras.size()}, {"camera_source", set.header.camera_source},
-                        {"measured_view_dirs", measured},
+                        {"measured_view_dirs", measured}, {"units", set.header.units},
                         {"view_deviation_max_deg", deviation.empty() ? NAN : deviation.back()}};
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
@@ -122,6 +122,10 @@ int rectified_info(const fs::path& dir, bool as_json) {
   std::printf("  source     %s (%s)\n", set.header.source.c_str(), set.header.source_kind.c_str());
   std::printf("  texture    %dx%d at %.2f texels/mm over %.1f x %.1f mm, %s\n", t.width(), t.height(),
               t.texels_per_mm, t.rect.width(), t.rect.height(), set.header.texture_format.c_str());
+  const std::string& u = set.header.units;
+  std::printf("  values     %s\n", u == "value_per_us"  ? "radiance per microsecond (merged exposure brackets)"
+                                   : u == "reflectance" ? "reflectance (1 = a perfect white diffuser)"
+                                                        : "as the photos stored them (linear, 1 = full scale)");
   const auto& cams = set.header.cameras;
   if (cams.empty()) {
     std::printf("  cameras    none (no distortion, no pose measured)\n");

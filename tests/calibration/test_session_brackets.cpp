@@ -198,6 +198,13 @@ TEST_CASE("bad brackets and dark frames are refused with what is wrong", "[brack
     REQUIRE(in.inputs.size() == 2);
     REQUIRE_THROWS_WITH(in.inputs[0].prepare(), Contains("000001.exr") && Contains("dark frames are 12x16"));
   }
+  SECTION("a bracket whose frames differ in size fails that input, saying so") {
+    Builder b;
+    b.frame(0, 0, 1000);
+    b.frame(0, 0, 4000, 0, kW / 2);
+    const SessionInputs in = session_inputs(b.s, known_noise());
+    REQUIRE_THROWS_WITH(in.inputs[0].prepare(), Contains("image 1 is 12x16x3, image 0 is 24x16x3"));
+  }
   SECTION("a dark frame brighter than the photo: masked and counted, not a NaN") {
     Builder b;
     b.frame(0, -1, 1000, 0.5);  // far brighter than any photo's dark
