@@ -97,6 +97,41 @@ std::string camera_id(const BatchInput& in, const RectifiedSetHeader& header) {
   throw Error("rectify: " + in.source + " names no camera and the set has " + std::to_string(header.cameras.size()));
 }
 
+// A record's errors against a simulated session's truth. Reflectance is compared with the truth's:
+// its ideal texture over its ideal white diffuser (when the truth has that).
+nlohmann::json truth_errors(const RectifiedImage& r, const BatchInput& in, const std::string& camera,
+                            const GroundTruth& truth, const RectifiedSetHeader& header, bool reflectance) {
+  const FrameTruth& t = truth.frame(in.index);
+  Image ideal = load_image(truth.dir / t.texture_file);
+  double scale = in.truth_scale;
+  if (reflectance) {
+    if (t.white_file.empty()) {
+      ideal = Image();
+    } else {
+      const Image white = load_image(truth.dir / t.white_file);
+      for (size_t k = 0; k < ideal.pixels.size() && k < white.pixels.size(); ++k)
+        ideal.pixels[k] = white.pixels[k] > 0 ? ideal.pixels[k] / white.pixels[k] : 0.0f;
+    }
+    scale = 1;
+  }
+  const TruthErrors e = compare_with_truth(r, t, truth.header.camera_of(camera), header.board.sample,
+                                           ideal.empty() ? nullptr : &ideal, scale);
+  std::vector<double> c = e.corner_errors_px;
+  std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
+  nlohmann::json j = {{"homography_error_px", e.homography_px},
+                      {"corner_error_median_px", c.empty() ? 0.0 : c[c.size() / 2]}};
+  if (!r.texture.empty() && ideal.width == r.texture.width && ideal.height == r.texture.height) {
+    j["texture_psnr_db"] = e.texture_psnr_db;  // else not compared (another texel density, no white)
+    j["texture_rmse"] = e.texture_rmse;
+  }
+  if (r.pose) {
+    j["view_dir_error_deg"] = angle_deg(view_direction(*r.pose), t.view_dir);
+    j["camera_centre_error_mm"] = (r.pose->centre() - t.pose.centre()).norm();
+  }
+  if (in.context.view_dir) j["view_dir_nominal_error_deg"] = angle_deg(*in.context.view_dir, t.view_dir);
+  return j;
+}
+
 }  // namespace
 
 BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHeader header,
@@ -104,15 +139,16 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
                            const BatchOptions& batch, const GroundTruth* truth) {
   const auto start = std::chrono::steady_clock::now();
   // What can be refused is refused before anything is written.
+  std::vector<std::string> camera_of_input;
   for (const auto& in : inputs) {
-    const std::string camera = camera_id(in, header);
-    if (batch.radiometry) check_reflectance_input(*batch.radiometry, in.context, camera, in.source);
+    camera_of_input.push_back(camera_id(in, header));
+    if (batch.radiometry) check_reflectance_input(*batch.radiometry, in.context, camera_of_input.back(), in.source);
   }
   RectifiedSetWriter writer(out_dir, header, batch.force);
   std::vector<const BatchInput*> todo;
   std::vector<std::string> cameras;  // per todo entry
-  for (const auto& in : inputs)
-    if (!writer.done(in.index)) todo.push_back(&in), cameras.push_back(camera_id(in, header));
+  for (size_t i = 0; i < inputs.size(); ++i)
+    if (!writer.done(inputs[i].index)) todo.push_back(&inputs[i]), cameras.push_back(camera_of_input[i]);
 
   BatchSummary summary;
   summary.total = long(inputs.size());
@@ -153,34 +189,7 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
       if (batch.radiometry && r.quality.accepted)
         to_reflectance(r.texture, r.mask, header.texture, *batch.radiometry, in.context, rec.camera);
       rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (truth && !r.corners.empty()) {
-        const FrameTruth& t = truth->frame(in.index);
-        Image ideal = load_image(truth->dir / t.texture_file);
-        double truth_scale = in.truth_scale;
-        if (batch.radiometry) {  // the truth's reflectance: the ideal over the ideal of a white diffuser
-          if (t.white_file.empty()) {
-            ideal = Image();
-          } else {
-            const Image white = load_image(truth->dir / t.white_file);
-            for (size_t k = 0; k < ideal.pixels.size() && k < white.pixels.size(); ++k)
-              ideal.pixels[k] = white.pixels[k] > 0 ? ideal.pixels[k] / white.pixels[k] : 0.0f;
-          }
-          truth_scale = 1;
-        }
-        const TruthErrors e = compare_with_truth(r, t, truth->header.camera_of(rec.camera), header.board.sample,
-                                                 ideal.empty() ? nullptr : &ideal, truth_scale);
-        std::vector<double> c = e.corner_errors_px;
-        std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
-        rec.truth = {{"homography_error_px", e.homography_px},
-                     {"corner_error_median_px", c.empty() ? 0.0 : c[c.size() / 2]}};
-        if (!r.texture.empty() && ideal.width == r.texture.width && ideal.height == r.texture.height)
-          rec.truth["texture_psnr_db"] = e.texture_psnr_db, rec.truth["texture_rmse"] = e.texture_rmse;  // else not compared (another texel density)
-        if (r.pose) {
-          rec.truth["view_dir_error_deg"] = angle_deg(view_direction(*r.pose), t.view_dir);
-          rec.truth["camera_centre_error_mm"] = (r.pose->centre() - t.pose.centre()).norm();
-        }
-        if (in.context.view_dir) rec.truth["view_dir_nominal_error_deg"] = angle_deg(*in.context.view_dir, t.view_dir);
-      }
+      if (truth && !r.corners.empty()) rec.truth = truth_errors(r, in, rec.camera, *truth, header, batch.radiometry != nullptr);
     } catch (const std::exception& e) {  // an unreadable image is a verdict, not the end of the batch
       r = RectifiedImage{};
       r.quality.reason = std::string(in.prepare ? "cannot prepare the photo: " : "cannot read image: ") + e.what();

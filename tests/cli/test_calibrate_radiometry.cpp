@@ -16,7 +16,7 @@ namespace fs = std::filesystem;
 namespace {
 
 using Result = btfkit::test::CommandResult;
-Result run(const std::string& args, const fs::path& scratch) { return btfkit::test::run_btfkit(args, scratch); }
+constexpr auto run = btfkit::test::run_btfkit;
 
 std::string rig(const std::string& material, int noise_seed, int views) {
   return R"({"name": "radiometry rig", "sim": {"material": {"name": ")" + material + R"("}, "noise_seed": )" +

@@ -16,7 +16,7 @@ namespace fs = std::filesystem;
 namespace {
 
 using Result = btfkit::test::CommandResult;
-Result run(const std::string& args, const fs::path& scratch) { return btfkit::test::run_btfkit(args, scratch); }
+constexpr auto run = btfkit::test::run_btfkit;
 
 // 2 views x 3 LEDs, a 3-exposure bracket and 2 dark frames per view and exposure, on a sensor with a
 // black level and dark current.
