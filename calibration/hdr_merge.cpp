@@ -51,8 +51,8 @@ void check_bracket(const std::vector<Image>& images, const std::vector<double>& 
       throw Error("hdr: " + std::to_string(options.darks.size()) + " dark frames for " + std::to_string(images.size()) +
                   " images: give one per image (or one for all)");
     for (size_t i = 0; i < images.size(); ++i) {
-      if (options.darks[i].empty()) throw Error("hdr: dark frame " + std::to_string(i) + " is empty");
-      check_dark(options.darks[i], "dark frame " + std::to_string(i));
+      if (!options.darks[i] || options.darks[i]->empty()) throw Error("hdr: dark frame " + std::to_string(i) + " is empty");
+      check_dark(*options.darks[i], "dark frame " + std::to_string(i));
     }
   }
 }
@@ -62,7 +62,7 @@ class BlackLevels {
  public:
   explicit BlackLevels(const HdrOptions& o) : o_(o) {}
   double at(size_t i, size_t k) const {
-    if (!o_.darks.empty()) return o_.darks[i].pixels[k];
+    if (!o_.darks.empty()) return o_.darks[i]->pixels[k];
     if (!o_.dark.empty()) return o_.dark.pixels[k];
     return o_.black_level;
   }

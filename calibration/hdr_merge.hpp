@@ -6,6 +6,7 @@
 //
 // Units: pixel values as decoded by core/image (linear, 1 = the file's full scale). The merged
 // radiance is (value - black) / t, t in microseconds: "value per microsecond of exposure".
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -34,8 +35,9 @@ struct HdrOptions {
   // dark frames, so its own noise is small), or, when `dark` is empty, a constant black level.
   Image dark;
   // Or one dark frame per image, in the order of the images: for a sensor with dark current, which
-  // grows with the exposure, each exposure needs its own. Overrides `dark` when not empty.
-  std::vector<Image> darks;
+  // grows with the exposure, each exposure needs its own. Overrides `dark` when not empty. Shared,
+  // not copied: a session's mean dark frames serve every bracket of their view.
+  std::vector<std::shared_ptr<const Image>> darks;
   double black_level = 0.0;  // value units; ignored when `dark` or `darks` is given
   double white_level = 1.0;  // value units; the file's full scale by default
   // A sample at or above white_level * (1 - saturation_margin) is saturated and dropped. 2 % covers

@@ -114,7 +114,7 @@ struct Preparation {
   HdrOptions hdr_for(const std::vector<std::shared_ptr<const Image>>& blacks) const {
     HdrOptions h = options.hdr;
     h.threads = 1;  // the batch runs brackets in parallel
-    for (const auto& b : blacks) h.darks.push_back(*b);
+    h.darks = blacks;
     return h;
   }
 

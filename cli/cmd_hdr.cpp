@@ -151,7 +151,7 @@ Command add_hdr_command(CLI::App& app) {
             images.reserve(o->images.size());
             for (const auto& f : o->images) images.push_back(load_image(f, load));
             if (!o->dark.empty()) h.dark = load_image(o->dark, load);
-            for (const auto& f : o->darks) h.darks.push_back(load_image(f, load));
+            for (const auto& f : o->darks) h.darks.push_back(std::make_shared<const Image>(load_image(f, load)));
             const calibration::HdrResult r = calibration::merge_bracket(images, o->exposures_us, h);
 
             Image counts = r.samples_used;  // 8-bit PNG of the count itself: DN = samples used

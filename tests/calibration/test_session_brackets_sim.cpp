@@ -124,7 +124,10 @@ TEST_CASE("a bracketed session with dark frames rectifies to one radiance textur
   std::vector<std::vector<double>> estimate_single(kBracket.size());
   for (const auto& [index, rec] : merged.by_index) {
     const FrameTruth& ft = truth.frame(index);
-    const double t0 = rec.sources[0]["exposure_us"];  // the first frame: the shortest exposure
+    double t0 = 0;  // the ideal texture is the record's frame's, at its exposure
+    for (const auto& src : rec.sources)
+      if (src["frame"] == index) t0 = src["exposure_us"];
+    REQUIRE(t0 > 0);
     const Image ideal_tex = load_image(truth.dir / ft.texture_file);
     const Image m = load_image(merged.dir / rec.texture);
     const Image mask = load_image(merged.dir / rec.mask);
