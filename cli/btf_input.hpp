@@ -2,6 +2,7 @@
 // What `btfkit build` and `btfkit eval` read: a rectified set (btfkit rectify's output) or a
 // folder in the Bonn BTF layout or a downloaded Bonn .zip (read in place), as a data tensor.
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "model/btf_data.hpp"
@@ -15,6 +16,8 @@ struct BtfInputOptions {
   // Rectified sets: each view's direction from the measured poses (the mean over its images) or
   // the session's nominal one (rectify/view_directions.hpp). Bonn data has only its file names'.
   rectify::DirectionSource directions = rectify::DirectionSource::Measured;
+  // Rectified sets: only the images taken at this turntable angle (degrees).
+  std::optional<double> turntable_angle;
 };
 
 // `kind` receives "rectified set", "Bonn folder" or "Bonn zip". Throws with a clear message otherwise.

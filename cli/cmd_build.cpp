@@ -1,6 +1,8 @@
 // btfkit build: the TensorTextures model of a rectified set or a Bonn BTF folder.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <optional>
 #include <cstdio>
 #include <memory>
 #include <sstream>
@@ -12,6 +14,7 @@
 #include "cli/format.hpp"
 #include "core/error.hpp"
 #include "core/json_io.hpp"
+#include "model/grid_completion.hpp"
 #include "model/model_file.hpp"
 
 namespace btfkit::cli {
@@ -53,8 +56,8 @@ void print_view_directions(const rectify::ModelViewDirections& d) {
 
 Command add_build_command(CLI::App& app) {
   struct Options {
-    std::string input, out, ranks, method = "sthosvd", transfer = "auto", directions = "measured";
-    double target_error = 0;
+    std::string input, out, ranks, method = "sthosvd", transfer = "auto", directions = "measured", fill;
+    double target_error = 0, turntable_angle = NAN;
     int threads = 0;
     bool json = false, truncate_texels = false;
   };
@@ -73,6 +76,12 @@ Command add_build_command(CLI::App& app) {
                   "Rectified sets: view directions measured (default; per view, the mean of its photos' measured "
                   "directions) or nominal (the session's)")
       ->check(CLI::IsMember({"measured", "nominal"}));
+  sub->add_option("--fill", o->fill,
+                  "Cells of the (light, view) grid without an image: mean (each texel's mean; the default, except for "
+                  "a turntable session, which must choose) or complete (an iterated low-rank fit, docs/model.md)")
+      ->check(CLI::IsMember({"complete", "mean"}));
+  sub->add_option("--turntable-angle", o->turntable_angle,
+                  "Rectified sets: only the images taken at this turntable angle (degrees)");
   sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
   return {sub, [o] {
@@ -105,10 +114,33 @@ Command add_build_command(CLI::App& app) {
             in.threads = o->threads;
             in.transfer = parse_transfer(o->transfer);
             in.directions = rectify::parse_direction_source(o->directions);
+            if (!std::isnan(o->turntable_angle)) in.turntable_angle = o->turntable_angle;
             std::string kind;
             rectify::ModelViewDirections dirs;
-            const model::BtfData data = load_btf_input(o->input, in, kind, &dirs);
+            model::BtfData data = load_btf_input(o->input, in, kind, &dirs);
             const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            std::optional<model::GridCompletionReport> completion;
+            if (data.missing_images > 0 && data.turntable && o->fill.empty())
+              throw Error("build: a turntable session: each LED at each angle is a light, seen only by the views at that "
+                          "angle, so " + std::to_string(data.missing_images) + " of " +
+                          std::to_string(data.D.dim(1) * data.D.dim(2)) + " (light, view) cells have no image. Build one "
+                          "angle at a time (--turntable-angle DEG), or fill the cells knowingly: --fill mean (each texel's "
+                          "mean) or --fill complete (a low-rank completion; only directions shared between angles, on "
+                          "the turntable's axis, tie them together, and on a simulated session it was less accurate than "
+                          "the means: docs/model.md)");
+            if (data.missing_images > 0 && o->fill == "complete") {
+              try {
+                completion = model::complete_grid(data.D, data.present);
+              } catch (const Error& e) {
+                if (!data.turntable) throw Error(std::string("build: ") + e.what() + " (--fill mean: each texel's mean instead)");
+                throw Error("build: a turntable session: each LED at each angle is a light, seen only by the views at "
+                            "that angle, so " + std::to_string(data.missing_images) + " of " +
+                            std::to_string(data.D.dim(1) * data.D.dim(2)) + " (light, view) cells have no image, and the "
+                            "angles share no light or view direction: no model can relate them (" + e.what() +
+                            "). Add a camera or LED on the turntable's axis (its direction is the same at every angle), "
+                            "or build one angle at a time (--turntable-angle DEG)");
+              }
+            }
             model::Model m;
             m.tt = model::decompose(data.D, d);
             m.width = data.width;
@@ -119,7 +151,16 @@ Command add_build_command(CLI::App& app) {
             const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
             m.metadata = {{"source", o->input}, {"source_kind", kind}, {"method", o->method},
                           {"transfer", o->transfer}, {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
-                          {"units", data.units}};
+                          {"units", data.units}, {"fill", o->fill.empty() ? "mean" : o->fill},
+                          {"turntable", data.turntable}, {"repeated_images", data.repeated_images}};
+            if (!std::isnan(o->turntable_angle)) m.metadata["turntable_angle_deg"] = o->turntable_angle;
+            nlohmann::json completion_json;
+            if (completion)
+              completion_json = {{"missing_cells", completion->missing_cells}, {"cells", completion->cells},
+                                 {"illum_rank", completion->illum_rank}, {"view_rank", completion->view_rank},
+                                 {"iterations", completion->changes.size()}, {"changes", completion->changes},
+                                 {"converged", completion->converged}};
+            if (completion) m.metadata["completion"] = completion_json;
             if (!dirs.views.empty()) m.metadata["view_directions"] = o->directions;
             model::save_model(o->out, m);
             const auto& t = m.tt;
@@ -136,6 +177,7 @@ Command add_build_command(CLI::App& app) {
                                   {"storage_bytes", storage}, {"data_bytes", data_bytes},
                                   {"relative_error", t.relative_error}, {"hooi_errors", t.hooi_errors},
                                   {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
+                                  {"completion", completion_json},
                                   {"seconds", {{"load", load_s}, {"total", total_s}}}};
               if (!dirs.views.empty()) j["view_directions"] = view_directions_json(dirs);
               std::printf("%s\n", j.dump(2).c_str());
@@ -145,6 +187,13 @@ Command add_build_command(CLI::App& app) {
             std::printf("  data       %ld texels (%dx%dx%d) x %ld lights x %ld views, %s", long(data.D.dim(0)), data.width,
                         data.height, data.channels, long(data.D.dim(1)), long(data.D.dim(2)), format_bytes(data_bytes).c_str());
             if (data.filled_values) std::printf(", %ld values filled (masked or missing)", data.filled_values);
+            if (completion)
+              std::printf("\n  completion %ld of %ld cells had no image: completed at ranks %ld, %ld in %zu iterations "
+                          "(last change %.2g; %s)",
+                          completion->missing_cells, completion->cells, long(completion->illum_rank),
+                          long(completion->view_rank), completion->changes.size(),
+                          completion->changes.empty() ? 0.0 : completion->changes.back(),
+                          completion->converged ? "converged" : "stopped at the iteration limit");
             std::printf("\n  ranks      illum %ld of %ld, view %ld of %ld, ", long(t.U_illum.cols()), long(data.D.dim(1)),
                         long(t.U_view.cols()), long(data.D.dim(2)));
             if (t.texels_truncated())

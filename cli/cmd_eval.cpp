@@ -178,13 +178,16 @@ Command add_eval_command(CLI::App& app) {
             const model::Tensor pr = model::reconstruct(pca, D.shape());
             nlohmann::json rows = nlohmann::json::array();
             double sq_tt = 0, sq_pca = 0;
+            Index sampled = 0;  // cells with an image: the others hold filled values, not data
             for (Index v = 0; v < D.dim(2); ++v)
               for (Index l = 0; l < D.dim(1); ++l) {
+                if (!data.present[size_t(l + D.dim(1) * v)]) continue;
+                ++sampled;
                 const double a = rmse_slice(tt, D, l, v), b = rmse_slice(pr, D, l, v);
                 sq_tt += a * a, sq_pca += b * b;
                 rows.push_back({{"light", l}, {"view", v}, {"tensortextures_rmse", a}, {"pca_rmse", b}});
               }
-            const double rmse_tt = std::sqrt(sq_tt / double(images)), rmse_pca = std::sqrt(sq_pca / double(images));
+            const double rmse_tt = std::sqrt(sq_tt / double(sampled)), rmse_pca = std::sqrt(sq_pca / double(sampled));
             // Leave one out: lights, then views, spread over the dome; rebuilt at the same ranks.
             auto held_out = [&](size_t mode, nlohmann::json& list) {
               const Index n = D.dim(mode);

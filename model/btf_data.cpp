@@ -1,6 +1,8 @@
 #include "model/btf_data.hpp"
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <mutex>
 
 #include "core/error.hpp"
@@ -62,11 +64,26 @@ BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views,
       ++count[size_t(t)];
     }
   });
-  // Directions in image order, not thread order: for a turntable session an LED's direction
-  // differs per view, and the first image listed decides.
-  for (auto it = images.rbegin(); it != images.rend(); ++it) {
-    b.light_dirs[size_t(it->light)] = it->light_dir;
-    b.view_dirs[size_t(it->view)] = it->view_dir;
+  // One direction per light and per view: images that disagree are of different lights (a
+  // turntable session whose LEDs were not told apart by angle) and would build a wrong model.
+  const double tolerance = std::cos(0.05 * M_PI / 180);
+  auto set_dir = [&](std::vector<Eigen::Vector3d>& dirs, int index, const Eigen::Vector3d& d, const BtfImage& im,
+                     const char* what) {
+    Eigen::Vector3d& slot = dirs[size_t(index)];
+    if (slot.isZero()) {
+      slot = d;
+    } else if (slot.normalized().dot(d.normalized()) < tolerance) {
+      throw FileError(im.texture, std::string("its ") + what + " direction differs by " +
+                                      std::to_string(std::acos(std::clamp(slot.normalized().dot(d.normalized()), -1.0, 1.0)) *
+                                                     180 / M_PI) +
+                                      " degrees from another image's of " + what + " " + std::to_string(index) +
+                                      ": one " + what + " is one direction (a turntable session needs a light per LED "
+                                      "and angle)");
+    }
+  };
+  for (const BtfImage& im : images) {
+    set_dir(b.light_dirs, im.light, im.light_dir, im, "light");
+    set_dir(b.view_dirs, im.view, im.view_dir, im, "view");
   }
   auto mean = [&](Index t) { return count[size_t(t)] ? float(sum[size_t(t)] / count[size_t(t)]) : 0.0f; };
   for (const auto& [cell, t] : holes) b.D.data()[Index(cell) * T + t] = mean(t);

@@ -31,6 +31,12 @@ struct BtfData {
   // What a value is: "value" (linear, 1 = full scale), "value_per_us" (merged brackets) or
   // "reflectance" (1 = a perfect white diffuser); set by the reader of the files.
   std::string units = "value";
+  // Lights at more than one turntable angle: the (light, view) grid is then sampled only where
+  // light and view share an angle (the rest of it is missing, to be completed or refused).
+  bool turntable = false;
+  // Images of a (light, view) cell already taken, left out: the same light and view directions at
+  // another turntable angle (an LED and a camera both on the axis).
+  long repeated_images = 0;
 };
 
 struct BtfImage {
@@ -44,7 +50,9 @@ struct BtfImage {
 };
 
 // Assembles the tensor from images on a (lights x views) grid. Throws btfkit::Error / FileError
-// for images of different sizes or unreadable files.
+// for images of different sizes or unreadable files, and for images of one light (or view) whose
+// directions differ by more than 0.05 degrees: a light is one direction (a turntable session's
+// LED at two angles is two lights).
 BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views, int threads = 0);
 
 }  // namespace btfkit::model

@@ -124,3 +124,17 @@ TEST_CASE("BTF assembly: images on the grid, holes filled with the texel's mean"
   double mean0 = (0 + 1 + 2 + 10 + 11) / 5.0;
   CHECK(b.D.at({0, 2, 1}) == Approx(mean0));
 }
+
+TEST_CASE("BTF assembly: one light is one direction; images that disagree are refused", "[model][data]") {
+  // What a turntable session gave before its LEDs were told apart by angle: LED 0 seen at two
+  // angles, its direction turned by 90 degrees in the sample frame, under one light index.
+  test::TempDir dir("btf-dirs");
+  save_image(Image(4, 3, 3, 0.5f), dir / "t.exr", {.depth = PixelDepth::Float});
+  const Eigen::Vector3d a(0.5, 0, 0.866), b(0, 0.5, 0.866);
+  std::vector<BtfImage> images = {{0, 0, a, Eigen::Vector3d::UnitZ(), dir / "t.exr", {}, Transfer::Auto, {}},
+                                  {0, 1, b, Eigen::Vector3d(0.1, 0, 1).normalized(), dir / "t.exr", {}, Transfer::Auto, {}}};
+  CHECK_THROWS_WITH(assemble_btf(images, 1, 2), Catch::Matchers::Contains("light direction differs by 41.4") &&
+                                                      Catch::Matchers::Contains("a light per LED and angle"));
+  images[1].light_dir = a;
+  CHECK_NOTHROW(assemble_btf(images, 1, 2));
+}
