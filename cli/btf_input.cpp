@@ -51,7 +51,7 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
       return std::pair{a->context.turntable_deg.value_or(0.0), *a->context.light} <
              std::pair{b->context.turntable_deg.value_or(0.0), *b->context.light};
     });
-    std::vector<Eigen::Vector3d> light_dirs, view_nominal;
+    std::vector<Eigen::Vector3d> light_dirs, view_nominal, light_positions;
     std::map<std::pair<double, int>, int> light_slot;  // (angle, LED) -> light
     std::map<int, int> view_slot;                      // the set's view -> view
     std::set<double> angles;
@@ -62,7 +62,10 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
                                 "cannot be modelled; rectify a capture session)");
       angles.insert(c.turntable_deg.value_or(0.0));
       const auto key = std::pair{c.turntable_deg.value_or(0.0), *c.light};
-      if (!light_slot.count(key)) light_slot[key] = slot_of(light_dirs, *c.light_dir);
+      if (!light_slot.count(key)) {
+        light_slot[key] = slot_of(light_dirs, *c.light_dir);
+        if (c.light_pos_mm && size_t(light_slot[key]) == light_positions.size()) light_positions.push_back(*c.light_pos_mm);
+      }
       if (!view_slot.count(*c.view)) view_slot[*c.view] = slot_of(view_nominal, *c.view_dir);
     }
     lights = int(light_dirs.size());
@@ -91,6 +94,7 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
     for (int v = 0; v < views; ++v)
       if (data.view_dirs[size_t(v)].isZero()) data.view_dirs[size_t(v)] = view_dir[size_t(v)];
     data.repeated_images = repeated;
+    if (light_positions.size() == size_t(lights)) data.light_positions_mm = light_positions;
     data.units = set.header.units;
     data.turntable = turntable;
     return data;

@@ -154,6 +154,11 @@ Command add_build_command(CLI::App& app) {
                           {"units", data.units}, {"fill", o->fill.empty() ? "mean" : o->fill},
                           {"turntable", data.turntable}, {"repeated_images", data.repeated_images}};
             if (!std::isnan(o->turntable_angle)) m.metadata["turntable_angle_deg"] = o->turntable_angle;
+            if (!data.light_positions_mm.empty()) {
+              nlohmann::json positions = nlohmann::json::array();
+              for (const auto& p : data.light_positions_mm) positions.push_back(json_vec3(p));
+              m.metadata["light_positions_mm"] = positions;  // per light, the order of light_dirs
+            }
             nlohmann::json completion_json;
             if (completion)
               completion_json = {{"missing_cells", completion->missing_cells}, {"cells", completion->cells},

@@ -1,6 +1,7 @@
 // btfkit rectify: photos into the sample's texture frame, with a verdict on each.
 #include <algorithm>
 #include <cstdio>
+#include <map>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -12,6 +13,7 @@
 #include "core/radiometry_model.hpp"
 #include "core/json_io.hpp"
 #include "rectify/batch.hpp"
+#include "rectify/near_field.hpp"
 
 namespace btfkit::cli {
 namespace fs = std::filesystem;
@@ -36,10 +38,27 @@ json options_json(const rectify::RectifyOptions& o) {
           {"min_inside_fraction", o.min_inside_fraction}, {"saturation", o.warp.saturation}};
 }
 
+// Per LED and turntable angle of the records: how its light varies over the sample.
+struct LightSpread {
+  int light;
+  double turntable_deg;
+  rectify::NearFieldSpread spread;
+};
+std::vector<LightSpread> near_field(const rectify::BatchSummary& s, const RectMm& sample) {
+  std::map<std::pair<double, int>, Eigen::Vector3d> seen;
+  for (const auto& r : s.records)
+    if (r.context.light && *r.context.light >= 0 && r.context.light_pos_mm)
+      seen.emplace(std::pair{r.context.turntable_deg.value_or(0.0), *r.context.light}, *r.context.light_pos_mm);
+  std::vector<LightSpread> out;
+  for (const auto& [key, pos] : seen) out.push_back({key.second, key.first, rectify::near_field_spread(pos, sample)});
+  return out;
+}
+
 double max_of(const std::vector<double>& v) { return v.empty() ? NAN : *std::max_element(v.begin(), v.end()); }
 
-void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t board_tags, bool truth,
-                   double max_deviation_deg) {
+void print_summary(const rectify::BatchSummary& s, const fs::path& out, const rectify::RectifiedSetHeader& header,
+                   bool truth, double max_deviation_deg) {
+  const size_t board_tags = header.board.tags.size();
   std::vector<double> rms, rms_dlt, h_err, c_err, psnr, used, deviation, v_err, v_err_nominal;
   for (const auto& r : s.records) {
     if (!r.accepted) continue;
@@ -118,6 +137,17 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, size_t b
     std::printf("  HDR             %ld brackets merged (radiance per us): %ld pixels saturated in every exposure and "
                 "%ld darker than the dark frame, masked\n",
                 merged, all_saturated, dark_brighter);
+  const std::vector<LightSpread> lights = near_field(s, header.board.sample);
+  if (!lights.empty()) {
+    const auto worst = std::max_element(lights.begin(), lights.end(), [](const auto& a, const auto& b) {
+      return a.spread.direction_deg < b.spread.direction_deg;
+    });
+    double ratio = 1;
+    for (const auto& l : lights) ratio = std::max(ratio, l.spread.irradiance_ratio);
+    std::printf("  near field      over the sample, LED directions vary by up to %.2f deg (LED %d) and irradiance by up "
+                "to %.2fx: the records' light_pos_mm gives each texel its own\n",
+                worst->spread.direction_deg, worst->light, ratio);
+  }
   long clipped = 0;
   for (const auto& r : s.records) clipped += r.quality.clipped_texels;
   if (clipped > 0) {
@@ -144,7 +174,12 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out, double ma
     if (!r.hdr.is_null()) j["hdr"] = r.hdr;
     images.push_back(j);
   }
+  json spread = json::array();
+  for (const auto& l : near_field(s, header.board.sample))
+    spread.push_back({{"light", l.light}, {"turntable_deg", l.turntable_deg}, {"direction_deg", l.spread.direction_deg},
+                      {"irradiance_ratio", l.spread.irradiance_ratio}});
   return {{"out", out.string()}, {"total", s.total}, {"accepted", s.accepted}, {"rejected", s.rejected},
+          {"near_field", spread},
           {"skipped", s.skipped}, {"seconds", s.seconds}, {"units", header.units}, {"radiometry", header.radiometry},
           {"view_directions", {{"measured", s.measured_poses}, {"max_deviation_deg", max_deviation_deg},
                                {"flagged", s.view_deviating.size()}, {"flagged_images", s.view_deviating}}},
@@ -286,7 +321,7 @@ Command add_rectify_command(CLI::App& app) {
             if (o->json)
               std::printf("%s\n", summary_json(summary, o->out, o->max_view_deviation, header).dump(2).c_str());
             else
-              print_summary(summary, o->out, header.board.tags.size(), truth != nullptr, o->max_view_deviation);
+              print_summary(summary, o->out, header, truth != nullptr, o->max_view_deviation);
             return 0;
           }};
 }

@@ -98,6 +98,9 @@ TEST_CASE("a turntable session: directions in the sample frame per frame, and a 
     CHECK(nearest < 1e-6);
   }
   CHECK(h["metadata"]["turntable"] == true);
+  // Each light's position too (sample frame), the same order: its direction from the sample centre.
+  REQUIRE(h["metadata"]["light_positions_mm"].size() == 13);
+  for (size_t k = 0; k < 13; ++k) CHECK(angle_deg(h["metadata"]["light_positions_mm"][k], h["light_dirs"][k]) < 1e-6);
   CHECK(h["metadata"]["repeated_images"] == 1);  // the axis LED seen by the axis camera, at both angles
 
   // One angle alone: a full grid of its 7 lights and 3 views, their directions those of that angle.
