@@ -87,7 +87,7 @@ Command add_calibrate_command(CLI::App& app) {
     calibration::CameraCalibrationOptions c;
   };
   auto o = std::make_shared<Options>();
-  CLI::App* sub = app.add_subcommand("calibrate", "Calibrate the rig: camera intrinsics and distortion, radiometry");
+  CLI::App* sub = app.add_subcommand("calibrate", "Calibrate the rig: camera intrinsics and distortion, radiometry, LED positions");
   sub->require_subcommand(1);
   CLI::App* cam = sub->add_subcommand(
       "camera", "Intrinsics and lens distortion from photos of a board (tags or chessboard), with uncertainty");
@@ -116,8 +116,11 @@ Command add_calibrate_command(CLI::App& app) {
   cam->add_flag("--json", o->json, "Print the whole report as JSON on stdout");
   cam->add_flag("--quiet,-q", o->quiet, "No progress output");
   const std::function<int()> radiometry = add_calibrate_radiometry(*sub);
-  return {sub, [o, cam, radiometry] {
-            if (!cam->parsed()) return radiometry();
+  CLI::App* rad = sub->get_subcommand("radiometry");
+  const std::function<int()> lights = add_calibrate_lights(*sub);
+  return {sub, [o, cam, rad, radiometry, lights] {
+            if (rad->parsed()) return radiometry();
+            if (!cam->parsed()) return lights();
             const Board board = load_board(o->board);
             std::vector<fs::path> files;
             for (const auto& in : rectify::inputs_from_images(o->images)) files.push_back(in.path);

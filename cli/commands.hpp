@@ -17,6 +17,8 @@ Command add_rectify_command(CLI::App& app);
 Command add_calibrate_command(CLI::App& app);
 // `btfkit calibrate radiometry`, a subcommand of calibrate: returns its runner.
 std::function<int()> add_calibrate_radiometry(CLI::App& calibrate);
+// `btfkit calibrate lights`, likewise.
+std::function<int()> add_calibrate_lights(CLI::App& calibrate);
 Command add_hdr_command(CLI::App& app);
 Command add_build_command(CLI::App& app);
 Command add_synth_command(CLI::App& app);

@@ -1,0 +1,74 @@
+#pragma once
+// Light calibration from mirror spheres (`btfkit calibrate lights`, docs/calibration.md): photos of
+// one fixed camera, one per LED, of the board with chrome spheres on it. The board's pose from its
+// tags (rectify's own measurement, on the photos' median); the spheres from their silhouettes
+// (calibration/sphere_detection.hpp); per LED, the highlight on each sphere, its reflected ray,
+// and with two spheres or more the LED's position (the rays' closest point, refined by the
+// highlights' image-space error), with one sphere its direction only.
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "calibration/sphere_detection.hpp"
+#include "core/board.hpp"
+#include "core/camera_model.hpp"
+#include "core/image.hpp"
+
+namespace btfkit::calibration {
+
+struct LightPhoto {
+  std::filesystem::path path;
+  std::string name;  // as reported
+  int led = 0;
+  ImageLoadOptions load;
+};
+
+struct LightCalibrationOptions {
+  SphereSearchOptions spheres;
+  HighlightOptions highlights;
+  // An LED whose position (or, with one sphere, direction) is this far from the nominal one is
+  // flagged (a wrong rig file, or an LED that moved); never dropped.
+  double max_nominal_shift_mm = 10;
+  double max_nominal_angle_deg = 2;
+  int threads = 0;
+  void validate() const;
+};
+
+struct LedCalibration {
+  int led = 0;
+  std::string photo;
+  bool located = false;                    // a position or a direction was measured
+  std::optional<Eigen::Vector3d> position;  // sample frame, mm (two spheres or more)
+  Eigen::Vector3d direction{0, 0, 1};       // from the sample centre, unit
+  double residual_px = 0;                  // highlights' RMS, predicted against measured
+  double ray_spread_mm = 0;                // the rays' RMS distance from their closest point
+  int highlights = 0;                      // spheres whose highlight was found
+  std::vector<std::string> notes;          // per sphere: what was missing or odd
+  std::optional<double> from_nominal_mm, from_nominal_deg;
+  bool flagged = false;
+};
+
+struct LightCalibration {
+  CameraPose pose;                 // the board's pose (sample frame -> camera)
+  double pose_rms_px = 0;
+  std::vector<SphereFit> spheres;
+  std::vector<LedCalibration> leds;  // in the photos' order
+  long located = 0, positions = 0;
+};
+
+// `nominal`: the rig's LED positions by index (sample frame), for the comparison; may be null.
+// Throws Error when the board or the spheres cannot be measured; a photo without a usable
+// highlight is an LED not located, with its notes.
+LightCalibration calibrate_lights(const std::vector<LightPhoto>& photos, const Board& board, const CameraModel& camera,
+                                  const LightCalibrationOptions& options,
+                                  const std::map<int, Eigen::Vector3d>* nominal = nullptr);
+
+// lights.json (docs/formats.md) and relight's .lp (directions, one line per photo).
+nlohmann::json lights_json(const LightCalibration& c, double radius_mm);
+std::string lights_lp(const LightCalibration& c);
+
+}  // namespace btfkit::calibration

@@ -1,0 +1,67 @@
+#pragma once
+// Finding mirror spheres and their highlights in photos of one fixed camera, one photo per LED
+// (docs/calibration.md, light calibration):
+//   1. the median over the photos (a pixel's luminance): the spheres' bodies reflect the dim room
+//      in most photos while each LED's highlight moves, so the median shows each sphere as a
+//      dark disc on the bright board, without highlights (and without most shadows);
+//   2. each sphere's centre found on the plane z = radius (resting on the board) by the darkest
+//      projected disc against its surrounding ring, then refined in 3-D from its silhouette:
+//      sub-pixel edge points on radial profiles, and the centre whose tangent rays they are;
+//   3. in each photo, each sphere's highlight: the bright blob inside its disc, its centroid.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calibration/mirror_sphere.hpp"
+#include "core/board.hpp"
+#include "core/camera_model.hpp"
+#include "core/image.hpp"
+
+namespace btfkit::calibration {
+
+struct SphereSearchOptions {
+  double radius_mm = 12.7;
+  int count = 2;
+  std::vector<Eigen::Vector3d> centres_mm;  // given: the search is skipped (the refinement is not)
+  double search_step_mm = 1.0;              // grid of the coarse search over the board
+  int profiles = 90;                        // radial profiles for the silhouette
+  int median_photos = 15;                   // at most this many photos make the median
+  void validate() const;
+};
+
+struct SphereFit {
+  Sphere sphere;
+  double silhouette_rms_px = 0;  // of the edge points against the fitted outline
+  int edge_points = 0;
+};
+
+struct HighlightOptions {
+  double min_contrast = 8;     // the blob's peak over the disc's median luminance, at least
+  double level = 0.5;          // pixels at or above this fraction of the peak form the blob
+  int min_pixels = 1;
+};
+
+struct Highlight {
+  bool found = false;
+  Eigen::Vector2d pixel{0, 0};  // centroid (distorted pixels, pixel-centre convention)
+  int pixels = 0;
+  int blobs = 0;                // bright blobs in the disc (2 or more: reported, the largest used)
+  std::string note;             // why not found, or what was odd
+};
+
+// The per-pixel median luminance of (at most options.median_photos of) the photos.
+Image median_luminance(const std::vector<const Image*>& photos, int median_photos);
+
+// Spheres in the median image, seen by `camera` at `pose` (sample frame -> camera) over `board`.
+// Throws Error naming what failed: fewer spheres found than `count`, a silhouette that does not
+// fit the radius (the residual says by how much), a sphere half outside the image.
+std::vector<SphereFit> find_spheres(const Image& median, const CameraModel& camera, const CameraPose& pose,
+                                    const Board& board, const SphereSearchOptions& options);
+
+// The highlight of one sphere in one photo.
+Highlight find_highlight(const Image& photo, const CameraModel& camera, const CameraPose& pose, const Sphere& sphere,
+                         const HighlightOptions& options = {});
+
+}  // namespace btfkit::calibration
