@@ -38,11 +38,11 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
     // camera on the axis sees along the same direction at every angle. Those shared directions
     // are what tie a turntable's angles together (docs/model.md).
     const double same = std::cos(0.05 * M_PI / 180);
-    auto slot_of = [&](std::vector<Eigen::Vector3d>& dirs, const Eigen::Vector3d& d) {
-      for (size_t k = 0; k < dirs.size(); ++k)
-        if (dirs[k].dot(d.normalized()) > same) return int(k);
-      dirs.push_back(d.normalized());
-      return int(dirs.size() - 1);
+    auto slot_of = [&](std::vector<Eigen::Vector3d>& slots, const Eigen::Vector3d& d) {
+      for (size_t k = 0; k < slots.size(); ++k)
+        if (slots[k].dot(d.normalized()) > same) return int(k);
+      slots.push_back(d.normalized());
+      return int(slots.size() - 1);
     };
     std::vector<const rectify::RectifiedRecord*> lit;
     for (const auto& r : set.records)

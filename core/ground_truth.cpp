@@ -9,6 +9,31 @@
 namespace btfkit {
 namespace fs = std::filesystem;
 
+namespace {
+nlohmann::json points_json(const std::vector<std::optional<Eigen::Vector2d>>& points) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& p : points) a.push_back(p ? nlohmann::json{p->x(), p->y()} : nlohmann::json(nullptr));
+  return a;
+}
+
+std::vector<std::optional<Eigen::Vector2d>> points_field(const nlohmann::json& j, const char* key, const std::string& ctx) {
+  std::vector<std::optional<Eigen::Vector2d>> out;
+  const auto it = j.find(key);
+  if (it == j.end()) return out;
+  if (!it->is_array()) throw Error(ctx + ": field '" + key + "' must be an array");
+  for (const auto& p : *it) {
+    if (p.is_null()) {
+      out.emplace_back();
+      continue;
+    }
+    if (!(p.is_array() && p.size() == 2 && p[0].is_number() && p[1].is_number()))
+      throw Error(ctx + ": field '" + key + "': each entry must be [x, y] or null");
+    out.emplace_back(Eigen::Vector2d(p[0].get<double>(), p[1].get<double>()));
+  }
+  return out;
+}
+}  // namespace
+
 void to_json(nlohmann::json& j, const TruthHeader& h) {
   j = {{"format", "btfkit-truth"}, {"version", 1},       {"texture_frame", h.texture},
        {"camera", h.camera},       {"material", h.material}, {"texture_units", "normalised digital value, linear"},
@@ -43,6 +68,8 @@ void to_json(nlohmann::json& j, const FrameTruth& t) {
        {"view_dir", json_vec3(t.view_dir)},
        {"texture", t.texture_file}};
   if (!t.white_file.empty()) j["white"] = t.white_file;
+  if (!t.highlights_px.empty()) j["highlights_px"] = points_json(t.highlights_px);
+  if (!t.sphere_centres_px.empty()) j["sphere_centres_px"] = points_json(t.sphere_centres_px);
 }
 
 void from_json(const nlohmann::json& j, FrameTruth& t) {
@@ -57,6 +84,8 @@ void from_json(const nlohmann::json& j, FrameTruth& t) {
   t.view_dir = json_vec3_field(j, "view_dir", ctx);
   t.texture_file = json_field<std::string>(j, "texture", ctx);
   t.white_file = json_field_or<std::string>(j, "white", "", ctx);
+  t.highlights_px = points_field(j, "highlights_px", ctx);
+  t.sphere_centres_px = points_field(j, "sphere_centres_px", ctx);
 }
 
 TruthWriter::TruthWriter(const fs::path& session_dir, const TruthHeader& header, bool resume)

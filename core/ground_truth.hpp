@@ -9,7 +9,9 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
@@ -46,6 +48,13 @@ struct FrameTruth {
   // Relative to truth/, "white/000123.exr"; empty: no white reference for this frame (older
   // truth files have none; the record holds the key only when it is set).
   std::string white_file;
+  // With mirror spheres in the scene (sim `spheres`), one entry per sphere, else empty (and absent
+  // from the record, so older truth files read): the image position (distorted, pixel-centre
+  // convention) of the sphere's highlight of the lit LED, and of the sphere's centre. Empty
+  // optional (null in the record): not visible (occluded, behind the sphere, off the image, or a
+  // dark frame's highlight).
+  std::vector<std::optional<Eigen::Vector2d>> highlights_px;
+  std::vector<std::optional<Eigen::Vector2d>> sphere_centres_px;
 };
 
 void to_json(nlohmann::json& j, const TruthHeader& h);

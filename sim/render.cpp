@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/direction.hpp"
 #include "core/parallel.hpp"
 #include "sim/random.hpp"
 
@@ -34,6 +35,9 @@ SampleSet::SampleSet(const Scene* scene, const Vector3d& eye, int width, int hei
   const int s = supersampling;
   // Rows are traced in parallel into per-row lists, then concatenated in row order.
   std::vector<std::vector<MaterialSample>> rows(static_cast<size_t>(height));
+  std::vector<std::vector<MirrorSample>> mirror_rows(static_cast<size_t>(height));
+  const MirrorSpheres* mirrors = scene && !scene->mirror_spheres().empty() ? &scene->mirror_spheres() : nullptr;
+  if (mirrors) led_radius_mm_ = mirrors->led_radius_mm, environment_ = mirrors->environment;
   parallel_for(size_t(height), threads, [&](size_t yy) {
     const int y = int(yy);
     auto& out = rows[yy];
@@ -65,6 +69,12 @@ SampleSet::SampleSet(const Scene* scene, const Vector3d& eye, int width, int hei
             ++px.count;
             continue;
           }
+          if (mirrors)  // spheres lie above the sheet: a ray meets one before the sheet
+            if (const auto h = nearest_sphere(mirrors->spheres, eye, d)) {
+              mirror_rows[yy].push_back({h->point.cast<float>(), reflect(d.normalized(), h->normal).cast<float>(),
+                                         float(mirrors->reflectance) * vig, std::uint32_t(yy * size_t(width) + x)});
+              continue;
+            }
           const auto hit = scene->trace(eye, d);
           if (!hit) continue;  // looks above the horizon: black
           const Vector3d& p = hit->point;
@@ -102,6 +112,7 @@ SampleSet::SampleSet(const Scene* scene, const Vector3d& eye, int width, int hei
     }
     samples_.insert(samples_.end(), rows[size_t(y)].begin(), rows[size_t(y)].end());
     std::vector<MaterialSample>().swap(rows[size_t(y)]);
+    mirrors_.insert(mirrors_.end(), mirror_rows[size_t(y)].begin(), mirror_rows[size_t(y)].end());
   }
 }
 
@@ -145,6 +156,21 @@ Image SampleSet::shade(const PointLight& light) const {
     img.pixels[3 * k + 0] = sum.x();
     img.pixels[3 * k + 1] = sum.y();
     img.pixels[3 * k + 2] = sum.z();
+  }
+  if (!mirrors_.empty()) {
+    // The LED as an emitting sphere of radius r: radiant intensity I = radiance x pi r^2, so its
+    // radiance is I / (pi r^2) (x colour and beam), bright enough to saturate as a real LED does.
+    const double r2 = led_radius_mm_ * led_radius_mm_;
+    const float led_radiance = float(light.intensity / (kPi * r2));
+    const Eigen::Vector3d Ld = light.position_mm;
+    for (const MirrorSample& ms : mirrors_) {
+      const Eigen::Vector3d oc = Ld - ms.origin.cast<double>(), dir = ms.dir.cast<double>();
+      const double t = oc.dot(dir);
+      Vector3f radiance = Vector3f::Constant(float(environment_));
+      if (t > 0 && (oc - t * dir).squaredNorm() <= r2)
+        radiance = light.rgb * (led_radiance * beam(oc.normalized().cast<float>()));
+      for (int c = 0; c < 3; ++c) img.pixels[3 * size_t(ms.pixel) + size_t(c)] += ms.weight * radiance[c] * norm;
+    }
   }
   return img;
 }
@@ -201,6 +227,20 @@ SampleSet white_texture_samples(const Vector3d& eye, const TextureFrame& frame, 
                                 const Vignetting& vignetting) {
   return SampleSet::white_plane(eye, frame.width(), frame.height(), supersampling, texel_rays(eye, frame), threads,
                                 vignetting);
+}
+
+void add_bloom(Image& image, double full_scale, double sigma_px, double fraction) {
+  if (!(fraction > 0)) return;
+  Image excess(image.width, image.height, image.channels);
+  bool any = false;
+  for (size_t k = 0; k < image.pixels.size(); ++k) {
+    const float e = std::max(0.0f, image.pixels[k] - float(full_scale));
+    excess.pixels[k] = e * float(fraction);
+    any |= e > 0;
+  }
+  if (!any) return;
+  gaussian_blur(excess, sigma_px);
+  for (size_t k = 0; k < image.pixels.size(); ++k) image.pixels[k] += excess.pixels[k];
 }
 
 void gaussian_blur(Image& image, double sigma) {

@@ -9,6 +9,9 @@
 // a light hundreds of mm away varies negligibly across one pixel's footprint.
 //
 // Vignetting depends on the ray only, so it is a weight of each sub-sample, found with the view.
+//
+// A sub-sample that meets a mirror sphere (sim/mirror_spheres.hpp) keeps its reflected ray; under
+// a light it has the LED's radiance if that ray meets the LED's emitting sphere, else the room's.
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -63,6 +66,11 @@ class SampleSet {
     Eigen::Vector3f specular;  // ks (n + 8) / (8 pi)
     float shininess;
   };
+  struct MirrorSample {
+    Eigen::Vector3f origin, dir;  // the reflected ray: from the sphere's surface, unit
+    float weight;                 // reflectance x vignetting
+    std::uint32_t pixel;
+  };
   struct Pixel {
     std::uint32_t first = 0, count = 0;  // material sub-samples
     float board_reflectance_sum = 0;     // over board sub-samples
@@ -74,6 +82,8 @@ class SampleSet {
   int width_, height_, samples_per_pixel_;
   std::vector<Pixel> pixels_;
   std::vector<MaterialSample> samples_;
+  std::vector<MirrorSample> mirrors_;  // in pixel order
+  double led_radius_mm_ = 0, environment_ = 0;  // of the scene's mirror spheres
 };
 
 // Undistorted normalised coordinates at every pixel centre of a camera, interpolated bilinearly
@@ -108,6 +118,11 @@ SampleSet white_texture_samples(const Eigen::Vector3d& eye, const TextureFrame& 
                                 int threads, const Vignetting& vignetting = {});
 // The optical axis of a pose in the sample frame.
 Eigen::Vector3d optical_axis(const CameraPose& pose);
+
+// Blooming of an overexposed highlight: `fraction` of the radiance above `full_scale` (per value)
+// spreads into a Gaussian halo of sigma `sigma_px` added to the image (before the sensor clips it).
+// Nothing above full scale: the image is unchanged.
+void add_bloom(Image& radiance, double full_scale, double sigma_px, double fraction);
 
 // Separable Gaussian blur in place (defocus); sigma in pixels, 0 = none. Edges clamp.
 void gaussian_blur(Image& image, double sigma_px);

@@ -10,6 +10,7 @@
 
 #include "core/board.hpp"
 #include "sim/material.hpp"
+#include "sim/mirror_spheres.hpp"
 #include "sim/tag_family.hpp"
 
 namespace btfkit::sim {
@@ -59,6 +60,11 @@ class Scene {
   };
   std::optional<Hit> trace(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) const;
 
+  // Mirror spheres above the sheet (none by default). They occlude what lies behind them; their
+  // shadows and reflections of the scene are not simulated (docs/sim.md).
+  void set_mirror_spheres(MirrorSpheres spheres) { spheres_ = std::move(spheres); }
+  const MirrorSpheres& mirror_spheres() const { return spheres_; }
+
   // Shadowing of the material by itself and by the sheet around the window, for a point light.
   ShadowMap shadow_map(const Eigen::Vector3d& light_pos, double spacing_mm, int threads) const;
 
@@ -74,6 +80,7 @@ class Scene {
   std::optional<MaterialField> material_;
   BoardAppearance appearance_;
   std::vector<PlacedTag> tags_;
+  MirrorSpheres spheres_;
   Eigen::Vector2d board_lo_, board_hi_;
 };
 

@@ -1,6 +1,7 @@
 #include "sim/sim_config.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include <nlohmann/json.hpp>
@@ -51,6 +52,33 @@ std::vector<Eigen::Vector3d> SimDomeConfig::led_factors(int count, std::uint64_t
   return f;
 }
 
+std::vector<Eigen::Vector3d> SimDomeConfig::true_positions(const std::vector<Eigen::Vector3d>& nominal,
+                                                           std::uint64_t seed) const {
+  if (position_jitter_mm == 0) return nominal;  // exactly as drawn: no arithmetic at all
+  std::vector<Eigen::Vector3d> p;
+  for (size_t i = 0; i < nominal.size(); ++i) {
+    const std::uint64_t key = hash_combine(seed, 0x1E770000ull + std::uint64_t(i));
+    auto draw = [&](int k) { return standard_normal(hash_combine(key, std::uint64_t(k))); };
+    p.push_back(nominal[i] + position_jitter_mm * Eigen::Vector3d(draw(1), draw(2), draw(3)));
+  }
+  return p;
+}
+
+std::vector<Eigen::Vector3d> SimSpheresConfig::default_centres(const BoardLayoutOptions& b, double r) {
+  // Just outside the tag ring's middle tags on the +x and -x sides (the image's long axis in a
+  // view at the normal), resting on the sheet: each covers parts of about three tags.
+  const double x = b.sample_width_mm / 2 + b.gap_mm + b.tag_size_mm + r / 2;
+  return {Eigen::Vector3d(x, 0, r), Eigen::Vector3d(-x, 0, r)};
+}
+
+std::vector<Eigen::Vector3d> SimSpheresConfig::centres(const BoardLayoutOptions& board) const {
+  return centres_mm ? *centres_mm : default_centres(board, radius_mm);
+}
+
+std::vector<Eigen::Vector3d> SimConfig::sphere_centres() const {
+  return spheres ? spheres->centres(board) : std::vector<Eigen::Vector3d>{};
+}
+
 std::vector<Eigen::Vector3d> SimDirectionsConfig::directions() const {
   return ring_directions(rings.empty() ? auto_rings(count, theta_max_deg) : rings);
 }
@@ -94,6 +122,33 @@ void SimConfig::validate() const {
     std::string list;
     for (const auto& n : material_names()) list += (list.empty() ? "" : ", ") + n;
     throw Error("sim config: unknown material '" + material.name + "' (built in: " + list + ")");
+  }
+  if (!(dome.position_jitter_mm >= 0 && dome.position_jitter_mm <= 50))
+    throw Error("sim config: lights.position_jitter_mm must be in [0, 50]");
+  if (spheres) {
+    const SimSpheresConfig& sp = *spheres;
+    if (!(std::isfinite(sp.radius_mm) && sp.radius_mm > 0)) throw Error("sim config: spheres.radius_mm must be positive");
+    if (!(sp.reflectance >= 0 && sp.reflectance <= 1)) throw Error("sim config: spheres.reflectance must be in [0, 1]");
+    if (!(sp.led_radius_mm > 0 && sp.led_radius_mm < dome.radius_mm))
+      throw Error("sim config: spheres.led_radius_mm must be positive and below lights.radius_mm");
+    if (!(sp.environment >= 0 && std::isfinite(sp.environment))) throw Error("sim config: spheres.environment must be >= 0");
+    if (!(sp.bloom_sigma_px >= 0 && sp.bloom_sigma_px <= 50))
+      throw Error("sim config: spheres.bloom.sigma_px must be in [0, 50]");
+    if (!(sp.bloom_fraction >= 0 && sp.bloom_fraction <= 1))
+      throw Error("sim config: spheres.bloom.fraction must be in [0, 1]");
+    const auto c = sphere_centres();
+    if (c.size() > 8) throw Error("sim config: spheres.centres_mm holds at most 8 spheres");
+    for (size_t i = 0; i < c.size(); ++i) {
+      const std::string which = "sim config: spheres.centres_mm[" + std::to_string(i) + "]";
+      if (!c[i].allFinite()) throw Error(which + " must be finite");
+      // A ball lies on the board or above it, never through it.
+      if (c[i].z() < sp.radius_mm - 1e-9) throw Error(which + ": z must be at least the radius (the sphere above the board plane)");
+      if (c[i].norm() + sp.radius_mm >= camera.distance_mm)
+        throw Error(which + ": the sphere must lie well inside the camera distance");
+      for (size_t k = 0; k < i; ++k)
+        if ((c[i] - c[k]).norm() < 2 * sp.radius_mm)
+          throw Error(which + " overlaps sphere " + std::to_string(k));
+    }
   }
   views.directions();
   dome.layout.directions();
@@ -178,6 +233,20 @@ void to_json(json& j, const SimConfig& c) {
        {"shadow_spacing_mm", c.shadow_spacing_mm}};
   if (c.calibration) j["calibration"] = *c.calibration;
   if (c.noise_seed != 0) j["noise_seed"] = c.noise_seed;  // absent when unset: older sessions' headers stay the same
+  // Likewise the LED jitter and the spheres: written only when used.
+  if (c.dome.position_jitter_mm != 0) j["lights"]["position_jitter_mm"] = c.dome.position_jitter_mm;
+  if (c.spheres) {
+    const SimSpheresConfig& sp = *c.spheres;
+    json o = {{"radius_mm", sp.radius_mm}, {"reflectance", sp.reflectance}, {"led_radius_mm", sp.led_radius_mm},
+              {"environment", sp.environment},
+              {"bloom", {{"sigma_px", sp.bloom_sigma_px}, {"fraction", sp.bloom_fraction}}}};
+    if (sp.centres_mm) {
+      json a = json::array();
+      for (const auto& p : *sp.centres_mm) a.push_back({p.x(), p.y(), p.z()});
+      o["centres_mm"] = a;
+    }
+    j["spheres"] = o;
+  }  // absent when unset: older sessions' headers stay the same
 }
 
 void update_from_json(SimConfig& c, const json& j) {
@@ -264,6 +333,32 @@ void update_from_json(SimConfig& c, const json& j) {
     f.get("intensity_spread", c.dome.intensity_spread);
     f.get("colour_spread", c.dome.colour_spread);
     f.get("beam_exponent", c.dome.beam_exponent);
+    f.get("position_jitter_mm", c.dome.position_jitter_mm);
+  }
+  if (const json* sj = top.child("spheres")) {
+    if (!c.spheres) c.spheres.emplace();
+    SimSpheresConfig& sp = *c.spheres;
+    ConfigFields f(*sj, "spheres");
+    f.get("radius_mm", sp.radius_mm);
+    f.get("reflectance", sp.reflectance);
+    f.get("led_radius_mm", sp.led_radius_mm);
+    f.get("environment", sp.environment);
+    if (const json* cj = f.child("centres_mm")) {
+      if (!cj->is_array()) throw Error("sim config: spheres.centres_mm must be an array of [x, y, z]");
+      std::vector<Eigen::Vector3d> centres;
+      for (size_t i = 0; i < cj->size(); ++i) {
+        const json& p = (*cj)[i];
+        if (!(p.is_array() && p.size() == 3 && p[0].is_number() && p[1].is_number() && p[2].is_number()))
+          throw Error("sim config: spheres.centres_mm[" + std::to_string(i) + "] must be [x, y, z] in mm");
+        centres.emplace_back(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+      }
+      sp.centres_mm = centres;
+    }
+    if (const json* bj = f.child("bloom")) {
+      ConfigFields g(*bj, "spheres.bloom");
+      g.get("sigma_px", sp.bloom_sigma_px);
+      g.get("fraction", sp.bloom_fraction);
+    }
   }
   if (const json* bj = top.child("board")) {
     ConfigFields f(*bj, "board");

@@ -66,9 +66,30 @@ struct SimDomeConfig {
   // Beam pattern cos^m of the angle off the LED's axis (which points at the sample centre);
   // 0 = isotropic, 1 = a Lambertian LED.
   double beam_exponent = 0;
+  // No dome is built as drawn: each LED's true position is the nominal one plus a 3-D normal
+  // offset of this 1 sigma per axis (drawn per LED from the config's seed). 0: as drawn.
+  double position_jitter_mm = 0;
 
+  // The true positions of LEDs at `nominal` positions (the same when position_jitter_mm is 0).
+  std::vector<Eigen::Vector3d> true_positions(const std::vector<Eigen::Vector3d>& nominal, std::uint64_t seed) const;
   // Each LED's true RGB radiant intensity relative to `intensity`, for `count` LEDs.
   std::vector<Eigen::Vector3d> led_factors(int count, std::uint64_t seed) const;
+};
+
+// Chrome spheres lying on the board for light calibration (docs/sim.md, "Mirror spheres").
+struct SimSpheresConfig {
+  double radius_mm = 12.7;  // a 1-inch ball
+  // Sphere centres, sample frame; absent: two resting on the sheet (z = radius) at opposite sides
+  // of the tag ring along x (default_centres). Empty: no spheres.
+  std::optional<std::vector<Eigen::Vector3d>> centres_mm;
+  double reflectance = 0.6;     // of the chrome, grey
+  double led_radius_mm = 2.5;   // each LED, as the spheres reflect it, is an emitting sphere of this radius
+  double environment = 0.01;    // radiance of the room in reflections that miss the LED
+  double bloom_sigma_px = 2;    // highlights bloom: this fraction of the radiance above full scale
+  double bloom_fraction = 0.01; // spreads into a Gaussian halo of this sigma
+
+  std::vector<Eigen::Vector3d> centres(const BoardLayoutOptions& board) const;  // resolved
+  static std::vector<Eigen::Vector3d> default_centres(const BoardLayoutOptions& board, double radius_mm);
 };
 
 struct SimConfig {
@@ -92,6 +113,10 @@ struct SimConfig {
   // Each lit frame's truth also gets the ideal texture of a perfect white diffuser (truth/white/).
   bool truth_white = false;
   double shadow_spacing_mm = 0.1;  // grid of the per-light visibility maps
+  // Set: mirror spheres in the scene of a capture session (none when absent or with no centres).
+  std::optional<SimSpheresConfig> spheres;
+  // The spheres in the scene (resolved centres); empty without any.
+  std::vector<Eigen::Vector3d> sphere_centres() const;
   // Set: `btfkit sim` makes a calibration capture (sim/calibration_capture.hpp) with this camera
   // and sensor instead of a capture session; views, lights and the turntable are not used.
   std::optional<CalibrationCaptureConfig> calibration;

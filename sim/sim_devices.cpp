@@ -33,6 +33,9 @@ Image SimCamera::capture(const std::optional<PointLight>& light, std::uint64_t s
   if (!view_) throw Error("simulated camera: capture before set_pose");
   Image radiance = light ? view_->shade(*light) : Image(model_.width, model_.height, 3);
   gaussian_blur(radiance, blur_sigma_px_);
+  // Full scale in radiance: where the sensor clips (the black level takes part of the range).
+  if (light && bloom_fraction_ > 0)
+    add_bloom(radiance, (1 - sensor_.black_level) / sensor_.value_per_radiance(), bloom_sigma_px_, bloom_fraction_);
   return expose(radiance, sensor_, seed, dark_pattern_);
 }
 

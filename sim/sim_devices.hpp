@@ -37,6 +37,8 @@ class SimCamera {
   void set_vignetting_power(double power) { vignetting_power_ = power; }
   // The sensor's fixed dark-current pattern (dark_current_pattern of this camera); empty: uniform.
   void set_dark_pattern(std::vector<float> factors) { dark_pattern_ = std::move(factors); }
+  // Blooming of highlights above full scale (add_bloom); fraction 0 = none (the default).
+  void set_bloom(double sigma_px, double fraction) { bloom_sigma_px_ = sigma_px, bloom_fraction_ = fraction; }
   const CameraPose& pose() const { return pose_; }
   // One frame of linear values in [0, 1] (see sim/sensor.hpp); no light = a dark frame.
   // Deterministic in `seed`; safe to call from several threads after set_pose.
@@ -48,6 +50,7 @@ class SimCamera {
   int supersampling_, threads_;
   double blur_sigma_px_;
   double vignetting_power_ = 0;
+  double bloom_sigma_px_ = 0, bloom_fraction_ = 0;
   std::vector<float> dark_pattern_;
   CameraPose pose_;
   std::optional<UndistortTable> rays_;  // of model_, built at the first set_pose

@@ -95,6 +95,17 @@ SimRig::SimRig(const SimConfig& config, SimFaults faults)
   renderer_.set_vignetting_power(config_.camera.vignetting_power);
   const Board board = make_ring_board(config_.board);
   scene_ = std::make_unique<Scene>(board, make_material(config_.material, board.sample));
+  true_led_positions_ = config_.dome.true_positions(led_positions(config_), config_.seed);
+  if (const auto centres = config_.sphere_centres(); !centres.empty()) {
+    const SimSpheresConfig& sp = *config_.spheres;
+    MirrorSpheres m;
+    for (const auto& c : centres) m.spheres.push_back({c, sp.radius_mm});
+    m.reflectance = sp.reflectance;
+    m.led_radius_mm = sp.led_radius_mm;
+    m.environment = sp.environment;
+    scene_->set_mirror_spheres(std::move(m));
+    renderer_.set_bloom(sp.bloom_sigma_px, sp.bloom_fraction);
+  }
   const std::vector<Vector3d> view_dirs = config_.views.directions();
   for (int i = 0; i < int(view_dirs.size()); ++i) {
     cameras_.push_back(std::make_unique<SimRigCamera>(*this, i));
@@ -146,11 +157,15 @@ int SimRig::angle_index(double deg) const {
   throw Error("simulated turntable: at " + std::to_string(deg) + " degrees, not an angle of the plan");
 }
 
+Vector3d SimRig::true_light_position(int led, double turntable_deg) const {
+  return turntable_rig_to_sample(turntable_deg) * true_led_positions_.at(size_t(led));
+}
+
 const ShadowMap& SimRig::shadows(int angle, int led) {
   std::lock_guard lock(shadow_mutex_);
   auto& slot = shadows_[{angle, led}];
   if (!slot) {
-    const Vector3d pos = turntable_rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led);
+    const Vector3d pos = true_light_position(led, config_.turntable_deg[size_t(angle)]);
     slot = std::make_unique<ShadowMap>(scene_->shadow_map(pos, config_.shadow_spacing_mm, threads_));
   }
   return *slot;
@@ -174,8 +189,7 @@ Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
   std::uint64_t key = std::uint64_t(view) * std::uint64_t(lights) + std::uint64_t(led);  // = the frame number
   if (led >= 0) {
     const int angle = angle_index(turntable_.angle_deg());
-    light = dome_.light(led, turntable_rig_to_sample(config_.turntable_deg[size_t(angle)]) * dome_.position(led),
-                        &shadows(angle, led));
+    light = dome_.light(led, true_light_position(led, config_.turntable_deg[size_t(angle)]), &shadows(angle, led));
   } else {  // dark frames: noise of their own, each shot of a view's dark frames its own
     if (view != dark_view_) dark_view_ = view, dark_shot_ = 0;
     key = hash_combine(0xDA4C000000ull + std::uint64_t(view), std::uint64_t(dark_shot_++));
@@ -207,6 +221,19 @@ TruthHeader SimRig::truth_header() const {
              {"dark_current_spread", s.dark_current_spread},
              {"vignetting_power", config_.camera.vignetting_power}};
   if (config_.material.name == "white") t.extra["white_albedo"] = config_.material.white_albedo;
+  // Light calibration's answers; absent (older truth, or neither in use): the nominal positions.
+  const auto& spheres = scene_->mirror_spheres().spheres;
+  if (config_.dome.position_jitter_mm != 0 || !spheres.empty()) {
+    nlohmann::json p = nlohmann::json::array();
+    for (const Vector3d& q : true_led_positions_) p.push_back({q.x(), q.y(), q.z()});
+    t.extra["led_positions_mm"] = p;
+  }
+  if (!spheres.empty()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const MirrorSphere& m : spheres)
+      a.push_back({{"centre_mm", {m.centre_mm.x(), m.centre_mm.y(), m.centre_mm.z()}}, {"radius_mm", m.radius_mm}});
+    t.extra["spheres"] = a;
+  }
   return t;
 }
 
@@ -232,12 +259,15 @@ void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
   }
   Image ideal;
   std::optional<Image> white;
+  // The record holds the nominal position (the rig file's); everything true uses the true one.
+  std::optional<Vector3d> light_pos;
+  if (r.light >= 0) light_pos = true_light_position(r.light, r.turntable_deg);
   if (r.light >= 0) {
     // Frame units without black level or dark current: what a perfect dark subtraction leaves.
     auto to_frame_units = [&](Image& img) {
       for (float& px : img.pixels) px = float(px * config_.sensor.value_per_radiance() * r.exposure_us / config_.sensor.exposure_us);
     };
-    const PointLight light = dome_.light(r.light, r.light_pos_mm, &shadows(angle_index(r.turntable_deg), r.light));
+    const PointLight light = dome_.light(r.light, *light_pos, &shadows(angle_index(r.turntable_deg), r.light));
     ideal = texels->ideal.shade(light);
     to_frame_units(ideal);
     if (texels->white) {
@@ -254,9 +284,14 @@ void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
   t.frame = r.frame;
   t.homography = plane_homography(true_models_.at(size_t(camera_of_view(r.view))), pose);
   t.pose = pose;
-  t.light_pos_mm = r.light_pos_mm;
-  t.light_dir = r.light_dir;
+  t.light_pos_mm = light_pos ? *light_pos : r.light_pos_mm;
+  t.light_dir = light_pos ? Vector3d(light_pos->normalized()) : r.light_dir;
   t.view_dir = pose.centre().normalized();
+  if (const auto& spheres = scene_->mirror_spheres().spheres; !spheres.empty()) {
+    SphereImagePoints points = sphere_image_points(spheres, true_models_.at(size_t(camera_of_view(r.view))), pose, light_pos);
+    t.highlights_px = std::move(points.highlights);
+    t.sphere_centres_px = std::move(points.centres);
+  }
   truth.write(t, ideal, white ? &*white : nullptr);
 }
 

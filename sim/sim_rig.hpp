@@ -86,6 +86,9 @@ class SimRig {
   SessionHeader header_;
   std::vector<CameraPose> true_poses_;  // per view
   std::vector<CameraModel> true_models_;  // per camera
+  // Each LED's true position (rig frame): what is rendered; the dome and header hold the nominal.
+  std::vector<Eigen::Vector3d> true_led_positions_;
+  Eigen::Vector3d true_light_position(int led, double turntable_deg) const;  // sample frame
   int camera_of_view(int view) const { return view % int(cameras_.size()); }
   SimDome dome_;
   SimTurntable turntable_;
