@@ -160,38 +160,54 @@ std::vector<SphereFit> find_spheres(const Image& median, const CameraModel& cam,
     for (int round = 0; round < 3; ++round) {
       const auto d = disc_of(cam, pose, s);
       if (!d) throw Error("spheres: " + which + " is behind the camera");
-      // Edge points: the steepest dark-to-bright rise along radial profiles.
+      // Edge points along radial profiles: where the profile first leaves the sphere's own dark
+      // level, located at the level halfway to what lies just outside (a symmetric blur puts the
+      // outline there, whatever is outside: the board's white, a tag's black ink, the table).
       std::vector<Ray> edges;
       std::vector<Vector2d> edge_px;
       int off = 0;
+      std::vector<float> interior_values;
+      for (int y = int(d->centre.y() - 0.6 * d->radius); y <= int(d->centre.y() + 0.6 * d->radius); y += 2)
+        for (int x = int(d->centre.x() - 0.6 * d->radius); x <= int(d->centre.x() + 0.6 * d->radius); x += 2)
+          if (x >= 0 && y >= 0 && x < median.width && y < median.height && (Vector2d(x, y) - d->centre).norm() < 0.6 * d->radius)
+            interior_values.push_back(median.at(x, y));
+      if (interior_values.empty()) throw Error("spheres: " + which + " is outside the photo");
+      std::nth_element(interior_values.begin(), interior_values.begin() + long(interior_values.size() / 2), interior_values.end());
+      const double interior = interior_values[interior_values.size() / 2];
+      // The first round searches widely (the coarse centre is a grid point), later ones near the outline.
+      const double lo = round == 0 ? 0.6 : 0.85, hi = round == 0 ? 1.4 : 1.15;
+      const double profile_step = 0.25, outside_px = 2;
       for (int p = 0; p < o.profiles; ++p) {
         const double a = 2 * M_PI * p / o.profiles;
         const Vector2d u(std::cos(a), std::sin(a));
-        double best = 0, best_t = NAN;
-        const double step = 0.25;
         std::vector<double> ts, vs;
-        for (double t = 0.6 * d->radius; t <= 1.4 * d->radius; t += step) {
+        bool leaves = false;
+        for (double t = lo * d->radius; t <= hi * d->radius + outside_px; t += profile_step) {
           const Vector2d q = d->centre + t * u;
-          ts.push_back(t);
-          vs.push_back(sample(median, q.x(), q.y()));
-        }
-        for (size_t i = 1; i + 1 < vs.size(); ++i) {
-          const double g = vs[i + 1] - vs[i - 1];
-          if (std::isnan(g)) {
-            ++off;
-            best_t = NAN;
+          const double v = sample(median, q.x(), q.y());
+          if (std::isnan(v)) {
+            leaves = true;
             break;
           }
-          if (g > best) best = g, best_t = double(i);
+          ts.push_back(t);
+          vs.push_back(v);
         }
-        if (std::isnan(best_t)) continue;
-        const size_t i = size_t(best_t);
-        double t = ts[i];
-        if (i >= 2 && i + 2 < vs.size()) {  // parabola through the gradient's neighbours
-          const double gm = vs[i] - vs[i - 2], g0 = vs[i + 1] - vs[i - 1], gp = vs[i + 2] - vs[i];
-          const double den = gm - 2 * g0 + gp;
-          if (den < 0) t += step * 0.5 * (gm - gp) / den;
+        if (leaves) {
+          ++off;
+          continue;
         }
+        // First sample clearly above the sphere's level (twice it, and a percent of the board's).
+        const size_t ahead = size_t(outside_px / profile_step);
+        size_t i = 0;
+        while (i + ahead < vs.size() && !(vs[i] > 2 * interior + 0.01 * std::max(vs[i + ahead], 1e-6))) ++i;
+        if (i + ahead >= vs.size() || i == 0) continue;
+        const double outside = vs[i + ahead];
+        if (!(outside > 3 * interior)) continue;  // too little contrast to place an outline
+        const double mid = 0.5 * (interior + outside);
+        size_t j = i > ahead ? i - ahead : 0;
+        while (j + 1 < i + ahead && !(vs[j + 1] >= mid)) ++j;
+        if (!(vs[j] < mid && vs[j + 1] >= mid)) continue;
+        const double t = ts[j] + profile_step * (mid - vs[j]) / (vs[j + 1] - vs[j]);
         const Vector2d e = d->centre + t * u;
         edge_px.push_back(e);
         edges.push_back(pixel_ray(cam, pose, e));
@@ -228,12 +244,17 @@ std::vector<SphereFit> find_spheres(const Image& median, const CameraModel& cam,
         return res;
       };
       solve();
-      std::vector<double> res = residuals_px(), sorted = res;
-      std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
-      const double limit = std::max(3 * 1.4826 * sorted[sorted.size() / 2], 0.3);
-      for (size_t e = 0; e < edges.size(); ++e) use[e] = res[e] <= limit;
-      solve();
-      res = residuals_px();
+      std::vector<double> res = residuals_px();
+      for (int pass = 0; pass < 3; ++pass) {  // reject on the current fit's residuals, solve again
+        std::vector<double> kept;
+        for (size_t e = 0; e < edges.size(); ++e)
+          if (use[e]) kept.push_back(res[e]);
+        std::nth_element(kept.begin(), kept.begin() + long(kept.size() / 2), kept.end());
+        const double limit = std::max(3 * 1.4826 * kept[kept.size() / 2], 0.3);
+        for (size_t e = 0; e < edges.size(); ++e) use[e] = res[e] <= limit;
+        solve();
+        res = residuals_px();
+      }
       double sq = 0;
       int n = 0;
       for (size_t e = 0; e < edges.size(); ++e)
