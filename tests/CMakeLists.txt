@@ -15,7 +15,9 @@ function(btfkit_test_suite name)
     target_compile_definitions(test_${name} PRIVATE BTFKIT_BINARY="$<TARGET_FILE:btfkit>")
     add_dependencies(test_${name} btfkit)
   endif()
-  catch_discover_tests(test_${name} TEST_PREFIX "${name}: ")
+  # --warn NoTests: a test that matches nothing fails (a name CMake split would otherwise pass
+  # without running).
+  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests)
 endfunction()
 
 btfkit_test_suite(core DEPS btfkit_core)
@@ -36,4 +38,5 @@ endforeach()
 btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_core nlohmann_json::nlohmann_json)
 
 # catch_discover_tests passes test names through CMake lists: a name with ';' or '[' would be
-# split or merged. Test names here use neither.
+# split or merged (and, without --warn NoTests above, its halves would pass without running).
+# Test names here use neither.

@@ -44,7 +44,7 @@ TEST_CASE("mirror sphere: the specular point obeys the law of reflection", "[lig
   CHECK_FALSE(specular_point(kA, kA.centre + Vector3d(0, 0, 5), kLed));  // an eye inside the sphere
 }
 
-TEST_CASE("mirror sphere: a highlight's pixel gives a ray through the LED; two spheres locate it", "[lights]") {
+TEST_CASE("mirror sphere: a highlight's pixel gives a ray through the LED, two spheres locate it", "[lights]") {
   const CameraModel cam = camera();
   const CameraPose pose = CameraPose::look_at({10, -20, 450}, {0, 0, 0}, {0, 1, 0});
   std::vector<Ray> rays;

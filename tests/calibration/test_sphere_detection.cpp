@@ -63,7 +63,7 @@ Image render(const std::optional<Vector3d>& led, double led_radius = 15) {
 
 }  // namespace
 
-TEST_CASE("spheres: found from the median, centres within 0.2 mm; highlights on the specular point", "[lights]") {
+TEST_CASE("spheres: found from the median, centres within 0.2 mm, highlights on the specular point", "[lights]") {
   const CameraModel cam = camera();
   const Vector3d led(90, 70, 280);
   const Image lit = render(led), dark1 = render(std::nullopt), dark2 = render(Vector3d(-150, -40, 240));

@@ -125,7 +125,7 @@ TEST_CASE("BTF assembly: images on the grid, holes filled with the texel's mean"
   CHECK(b.D.at({0, 2, 1}) == Approx(mean0));
 }
 
-TEST_CASE("BTF assembly: one light is one direction; images that disagree are refused", "[model][data]") {
+TEST_CASE("BTF assembly: one light is one direction, images that disagree are refused", "[model][data]") {
   // What a turntable session gave before its LEDs were told apart by angle: LED 0 seen at two
   // angles, its direction turned by 90 degrees in the sample frame, under one light index.
   test::TempDir dir("btf-dirs");

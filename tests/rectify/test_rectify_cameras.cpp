@@ -129,7 +129,7 @@ TEST_CASE("cameras that differ: each frame with its own model is as accurate as 
   CHECK(pose_excess_shared > pose_excess_own);
 }
 
-TEST_CASE("jittered rig: measured view directions track the truth, nominal ones do not; deviations are flagged",
+TEST_CASE("jittered rig: measured view directions track the truth, nominal ones do not, deviations are flagged",
           "[rectify][pose][cameras]") {
   sim::SimConfig c = rig_config();
   c.camera.pose_jitter_deg = 1.5;
