@@ -10,6 +10,7 @@
 #include "core/camera_model.hpp"
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "rectify/reflectance.hpp"
 
 namespace btfkit::calibration {
 
@@ -23,12 +24,11 @@ void RadiometryFitOptions::validate() const {
 }
 
 double per_us_factor(const rectify::RectifiedSetHeader& header, const rectify::RectifiedRecord& r) {
-  if (header.units == "value_per_us") return 1;
-  if (header.units != "value")
+  if (header.units != "value" && header.units != "value_per_us")
     throw Error("radiometry: the set's textures are " + header.units + " already, not radiance");
-  if (!r.context.exposure_us || !(*r.context.exposure_us > 0))
+  if (header.units == "value" && !(r.context.exposure_us.value_or(0) > 0))
     throw Error("radiometry: " + r.source + " records no exposure time: its values cannot be made per microsecond");
-  return 1 / *r.context.exposure_us;
+  return rectify::per_us_factor(r.context);  // the rule rectify --radiometry applies
 }
 
 namespace {

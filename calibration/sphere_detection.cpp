@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include "core/error.hpp"
+#include "rectify/rectify_image.hpp"
 
 namespace btfkit::calibration {
 using Eigen::Vector2d;
@@ -21,10 +22,7 @@ std::string num(double v, const char* fmt = "%.2f") {
   return buf;
 }
 
-float lum(const Image& im, int x, int y) {
-  const float* p = &im.pixels[(size_t(y) * size_t(im.width) + size_t(x)) * size_t(im.channels)];
-  return im.channels >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
-}
+float lum(const Image& im, int x, int y) { return rectify::luminance_at(im, size_t(y) * size_t(im.width) + size_t(x)); }
 
 // Bilinear sample of a 1-channel image; NaN outside.
 double sample(const Image& im, double x, double y) {

@@ -7,11 +7,7 @@
 
 namespace btfkit::rectify {
 
-namespace {
-// The factor that makes a texture value per microsecond: single exposures carry theirs, a merged
-// bracket none (it is per microsecond already).
-double per_us(const FrameContext& c) { return c.exposure_us ? 1 / *c.exposure_us : 1.0; }
-}  // namespace
+double per_us_factor(const FrameContext& c) { return c.exposure_us ? 1 / *c.exposure_us : 1.0; }
 
 void check_reflectance_input(const RadiometryModel& model, const FrameContext& c, const std::string& camera,
                              const std::string& source, double max_led_shift_mm) {
@@ -35,7 +31,7 @@ void check_reflectance_input(const RadiometryModel& model, const FrameContext& c
 
 void to_reflectance(Image& texture, Image& mask, const TextureFrame& frame, const RadiometryModel& model,
                     const FrameContext& c, const std::string& camera) {
-  const double scale = per_us(c);
+  const double scale = per_us_factor(c);
   for (int y = 0; y < texture.height; ++y)
     for (int x = 0; x < texture.width; ++x) {
       const Eigen::Vector3d w = model.white(*c.light, camera, *c.light_pos_mm, c.turntable_deg.value_or(0),

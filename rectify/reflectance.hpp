@@ -10,6 +10,10 @@
 
 namespace btfkit::rectify {
 
+// What makes a texture value per microsecond: 1 / exposure for a single exposure (its context
+// carries one), 1 for a merged bracket (its context has none: it is per microsecond already).
+double per_us_factor(const FrameContext& context);
+
 // Throws Error when the model cannot normalise an image of this context and camera: no LED, LED
 // position or camera known, an LED or camera the model lacks, an LED more than `max_led_shift_mm`
 // from where the model's white capture had it (another rig, or a moved LED), a single exposure
@@ -17,8 +21,7 @@ namespace btfkit::rectify {
 void check_reflectance_input(const RadiometryModel& model, const FrameContext& context, const std::string& camera,
                              const std::string& source, double max_led_shift_mm = 2.0);
 
-// `texture` in value per microsecond times `per_us` (1 / exposure for a single exposure, 1 for a
-// merged bracket) becomes reflectance. Texels where the white would be 0 (LED below the plane)
+// `texture` (made per microsecond by per_us_factor) becomes reflectance. Texels where the white would be 0 (LED below the plane)
 // are set to 0 and masked.
 void to_reflectance(Image& texture, Image& mask, const TextureFrame& frame, const RadiometryModel& model,
                     const FrameContext& context, const std::string& camera);
