@@ -1,6 +1,7 @@
 #include "acquisition/rig_file.hpp"
 
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -44,10 +45,15 @@ RigCamera read_camera(const json& j, const fs::path& rig, size_t i) {
 }
 
 RigDome read_dome(const json& j, const fs::path& rig) {
-  check_known_fields(j, {"gpio", "leds_mm", "lp_file", "radius_mm"}, "dome");
+  check_known_fields(j, {"gpio", "leds_mm", "lp_file", "lights_file", "radius_mm"}, "dome");
+  if (int(j.contains("leds_mm")) + int(j.contains("lp_file")) + int(j.contains("lights_file")) > 1)
+    throw Error("dome: give one of leds_mm, lp_file and lights_file");
   RigDome d;
   d.gpio = json_field_or<json>(j, "gpio", json::object(), "dome");
-  if (j.contains("lp_file")) {
+  if (j.contains("lights_file")) {
+    d.leds_mm = read_lights_file(beside(rig, json_field<std::string>(j, "lights_file", "dome")),
+                                 json_field_or<double>(j, "radius_mm", 0.0, "dome"));
+  } else if (j.contains("lp_file")) {
     d.leds_mm = read_lp_file(beside(rig, json_field<std::string>(j, "lp_file", "dome")), json_field<double>(j, "radius_mm", "dome"));
   } else {
     for (const auto& p : json_field<std::vector<std::array<double, 3>>>(j, "leds_mm", "dome")) d.leds_mm.emplace_back(p[0], p[1], p[2]);
@@ -86,6 +92,47 @@ std::vector<Eigen::Vector3d> read_lp_file(const fs::path& path, double radius_mm
   if (count < 0) throw FileError(path, "empty light-position file");
   if (long(out.size()) != count)
     throw FileError(path, "says " + std::to_string(count) + " lights but lists " + std::to_string(out.size()));
+  return out;
+}
+
+std::vector<Eigen::Vector3d> read_lights_file(const fs::path& path, double radius_mm) {
+  const json j = read_json_file(path);
+  if (json_field_or<std::string>(j, "format", "", path.string()) != "btfkit-lights")
+    throw FileError(path, "is not a btfkit-lights file (btfkit calibrate lights writes them)");
+  const json leds = json_field<json>(j, "leds", path.string());
+  if (!leds.is_array() || leds.empty() || leds.size() > 100000) throw FileError(path, "'leds' must list 1 to 100000 LEDs");
+  std::vector<std::optional<Eigen::Vector3d>> by_led(leds.size());
+  for (size_t i = 0; i < leds.size(); ++i) {
+    const std::string ctx = "leds[" + std::to_string(i) + "]";
+    try {
+      const long led = json_field<long>(leds[i], "led", ctx);
+      if (led < 0 || led >= long(leds.size()))
+        throw Error(ctx + ": led " + std::to_string(led) + " is not in 0.." + std::to_string(leds.size() - 1) +
+                    " (one entry per LED of the dome)");
+      if (by_led[size_t(led)]) throw Error(ctx + ": LED " + std::to_string(led) + " is listed twice");
+      if (!json_field_or<bool>(leds[i], "located", true, ctx))
+        throw Error(ctx + ": LED " + std::to_string(led) + " was not located (" + leds[i].value("image", "") +
+                    "): calibrate it again, or give the dome's leds_mm");
+      Eigen::Vector3d p;
+      if (leds[i].contains("position_mm") && !leds[i]["position_mm"].is_null()) {
+        p = json_vec3_field(leds[i], "position_mm", ctx);
+      } else {
+        if (!(radius_mm > 0))
+          throw Error(ctx + ": LED " + std::to_string(led) + " has a direction only: give the dome's radius_mm");
+        const Eigen::Vector3d d = json_vec3_field(leds[i], "direction", ctx);
+        if (std::abs(d.norm() - 1) > 1e-3) throw Error(ctx + ": the direction is not a unit vector");
+        p = radius_mm * d.normalized();
+      }
+      if (!p.allFinite() || !(p.z() > 0)) throw Error(ctx + ": the LED is not above the sample plane");
+      by_led[size_t(led)] = p;
+    } catch (const FileError&) {
+      throw;
+    } catch (const Error& e) {
+      throw FileError(path, e.what());
+    }
+  }
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& p : by_led) out.push_back(*p);  // all set: as many distinct indices as entries
   return out;
 }
 

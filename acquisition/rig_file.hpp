@@ -61,6 +61,11 @@ RigFile read_rig_file(const std::filesystem::path& path);
 // unit directions (rig frame); positions are the directions times `radius_mm`.
 std::vector<Eigen::Vector3d> read_lp_file(const std::filesystem::path& path, double radius_mm);
 
+// LED positions from a lights.json of `btfkit calibrate lights` (docs/formats.md), in LED order:
+// each LED's measured position, or for one measured by its direction only, the direction times
+// `radius_mm` (which must then be positive). Every LED 0..n-1 once, each located; else FileError.
+std::vector<Eigen::Vector3d> read_lights_file(const std::filesystem::path& path, double radius_mm);
+
 // The session header and the plan of a real rig: views = turntable angles x cameras.
 SessionHeader real_rig_header(const RigFile& rig);
 CapturePlan real_rig_plan(const RigFile& rig);

@@ -34,6 +34,15 @@ struct LightCalibrationOptions {
   // flagged (a wrong rig file, or an LED that moved); never dropped.
   double max_nominal_shift_mm = 10;
   double max_nominal_angle_deg = 2;
+  // A photo whose lit level (the 90th percentile of its luminance) is below this fraction of the
+  // photos' median's is dark (a dark frame, an LED that did not fire) and left out.
+  double min_lit_fraction = 0.1;
+  // A position's uncertainty: how far it moves per pixel of highlight error along its weakest
+  // direction, times this (the highlights' error: 0.004-0.08 px against the simulator's truth).
+  // Beyond max_position_sigma_mm the LED is flagged as poorly placed (in line with the spheres);
+  // its direction is still sound.
+  double highlight_sigma_px = 0.05;
+  double max_position_sigma_mm = 3;
   int threads = 0;
   void validate() const;
 };
@@ -46,23 +55,31 @@ struct LedCalibration {
   Eigen::Vector3d direction{0, 0, 1};       // from the sample centre, unit
   double residual_px = 0;                  // highlights' RMS, predicted against measured
   double ray_spread_mm = 0;                // the rays' RMS distance from their closest point
-  int highlights = 0;                      // spheres whose highlight was found
+  double position_sigma_mm = 0;            // along the worst-determined direction (options)
+  int highlights = 0;                      // spheres whose highlight was used
+  // Per sphere: the highlight's centre (distorted pixels, pixel-centre convention); empty where
+  // none was used.
+  std::vector<std::optional<Eigen::Vector2d>> highlight_px;
   std::vector<std::string> notes;          // per sphere: what was missing or odd
   std::optional<double> from_nominal_mm, from_nominal_deg;
-  bool flagged = false;
+  bool flagged = false;  // far from the nominal, or a position poorly determined: see notes
 };
 
 struct LightCalibration {
   CameraPose pose;                 // the board's pose (sample frame -> camera)
   double pose_rms_px = 0;
   std::vector<SphereFit> spheres;
+  std::vector<std::string> spheres_left_out;  // why a sphere could not be measured (and is not used)
   std::vector<LedCalibration> leds;  // in the photos' order
   long located = 0, positions = 0;
 };
 
 // `nominal`: the rig's LED positions by index (sample frame), for the comparison; may be null.
-// Throws Error when the board or the spheres cannot be measured; a photo without a usable
-// highlight is an LED not located, with its notes.
+// Throws Error when the board or no sphere at all can be measured; a sphere that cannot be is left
+// out (spheres_left_out), and a photo without a usable highlight is an LED not located, with its
+// notes. One sphere (or one usable highlight) gives an LED's direction only: from the sample centre
+// to where the reflected ray reaches the nominal distance when `nominal` has the LED, else the
+// ray's own direction (an LED far away).
 LightCalibration calibrate_lights(const std::vector<LightPhoto>& photos, const Board& board, const CameraModel& camera,
                                   const LightCalibrationOptions& options,
                                   const std::map<int, Eigen::Vector3d>* nominal = nullptr);

@@ -108,21 +108,37 @@ LedFit refine_led_position(const std::vector<HighlightObservation>& obs, const V
   fit.position = start;
   Eigen::VectorXd r;
   if (!residuals(obs, fit.position, r)) throw Error("light calibration: the starting LED position reflects in no sphere");
+  // Central differences; false at the edge of a sphere's reflections.
+  auto jacobian = [&](const Vector3d& at, Eigen::MatrixXd& J) {
+    J.resize(r.size(), 3);
+    const double h = 1e-3 * std::max(1.0, at.norm()) * 1e-3;  // 1 um per metre of distance
+    for (int j = 0; j < 3; ++j) {
+      Vector3d a = at, b = at;
+      a[j] += h, b[j] -= h;
+      Eigen::VectorXd ra, rb;
+      if (!residuals(obs, a, ra) || !residuals(obs, b, rb)) return false;
+      J.col(j) = (ra - rb) / (2 * h);
+    }
+    return true;
+  };
+  auto finish = [&](double cost) {
+    fit.rms_px = std::sqrt(cost / double(obs.size()));
+    Eigen::MatrixXd J;
+    if (jacobian(fit.position, J)) {
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(J.transpose() * J);  // ascending
+      const double smallest = eigen.eigenvalues()(0);
+      fit.mm_per_px = smallest > 0 ? 1 / std::sqrt(smallest) : INFINITY;
+      fit.weakest = eigen.eigenvectors().col(0);
+    } else {
+      fit.mm_per_px = INFINITY;
+    }
+    return fit;
+  };
   double cost = r.squaredNorm(), lambda = 1e-3;
   for (int it = 0; it < max_iterations; ++it) {
     fit.iterations = it + 1;
-    Eigen::MatrixXd J(r.size(), 3);
-    const double h = 1e-3 * std::max(1.0, fit.position.norm()) * 1e-3;  // 1 um per metre of distance
-    for (int j = 0; j < 3; ++j) {
-      Vector3d a = fit.position, b = fit.position;
-      a[j] += h, b[j] -= h;
-      Eigen::VectorXd ra, rb;
-      if (!residuals(obs, a, ra) || !residuals(obs, b, rb)) {  // at the edge of a sphere's reflections
-        fit.rms_px = std::sqrt(cost / double(obs.size()));
-        return fit;
-      }
-      J.col(j) = (ra - rb) / (2 * h);
-    }
+    Eigen::MatrixXd J;
+    if (!jacobian(fit.position, J)) return finish(cost);
     const Eigen::Matrix3d JtJ = J.transpose() * J;
     const Vector3d g = J.transpose() * r;
     bool improved = false;
@@ -145,8 +161,7 @@ LedFit refine_led_position(const std::vector<HighlightObservation>& obs, const V
       break;
     }
   }
-  fit.rms_px = std::sqrt(cost / double(obs.size()));
-  return fit;
+  return finish(cost);
 }
 
 }  // namespace btfkit::calibration

@@ -58,6 +58,11 @@ struct HighlightObservation {
 struct LedFit {
   Eigen::Vector3d position{0, 0, 0};
   double rms_px = 0;  // of the highlights, predicted against measured
+  // How far the position moves per pixel of highlight error, along its worst-determined direction
+  // (`weakest`, unit): sqrt of the largest eigenvalue of (J^T J)^-1. Large for an LED in line with
+  // two spheres, whose rays then nearly coincide.
+  double mm_per_px = 0;
+  Eigen::Vector3d weakest{0, 0, 1};
   int iterations = 0;
   bool converged = false;
 };

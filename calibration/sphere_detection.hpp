@@ -41,6 +41,7 @@ struct HighlightOptions {
   double min_contrast = 8;     // the blob's peak over the disc's median luminance, at least
   double level = 0.5;          // pixels at or above this fraction of the peak form the blob
   int min_pixels = 1;
+  bool refine = true;          // the centroid over a window around the blob (below); false: the blob's
 };
 
 struct Highlight {
@@ -55,10 +56,19 @@ struct Highlight {
 Image median_luminance(const std::vector<const Image*>& photos, int median_photos);
 
 // Spheres in the median image, seen by `camera` at `pose` (sample frame -> camera) over `board`.
-// Throws Error naming what failed: fewer spheres found than `count`, a silhouette that does not
-// fit the radius (the residual says by how much), a sphere half outside the image.
+// What fails is named: fewer spheres found than `count`, a silhouette that does not fit the radius
+// (the residual says by how much), a sphere partly outside the image. Without `left_out` that is
+// an Error; with it, each sphere that cannot be measured is described there and left out, and
+// the others are returned (possibly none).
 std::vector<SphereFit> find_spheres(const Image& median, const CameraModel& camera, const CameraPose& pose,
-                                    const Board& board, const SphereSearchOptions& options);
+                                    const Board& board, const SphereSearchOptions& options,
+                                    std::vector<std::string>* left_out = nullptr);
+
+// The 90th percentile of the luminance in the sphere's disc (within 0.6 of its radius) over that
+// of a ring around it (1.3 to 1.6 radii): well below 1 where the dark sphere is, however the board
+// is lit, and about 1 where it was moved or taken away and the board shows through. NaN when the
+// disc or the ring leaves the image.
+double disc_contrast(const Image& image, const CameraModel& camera, const CameraPose& pose, const Sphere& sphere);
 
 // The highlight of one sphere in one photo.
 Highlight find_highlight(const Image& photo, const CameraModel& camera, const CameraPose& pose, const Sphere& sphere,

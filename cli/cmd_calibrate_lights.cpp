@@ -29,13 +29,16 @@ void print_lights(const calibration::LightCalibration& c, const fs::path& out) {
     std::printf("  sphere %zu        centre (%.2f, %.2f, %.2f) mm, silhouette RMS %.3f px over %d edge points\n", k,
                 s.sphere.centre.x(), s.sphere.centre.y(), s.sphere.centre.z(), s.silhouette_rms_px, s.edge_points);
   }
+  for (const auto& why : c.spheres_left_out) std::printf("  left out        %s\n", why.c_str());
   for (const auto& l : c.leds) {
     if (l.position)
-      std::printf("  LED %-4d %-20s (%.1f, %.1f, %.1f) mm, residual %.3f px, rays within %.2f mm", l.led, l.photo.c_str(),
-                  l.position->x(), l.position->y(), l.position->z(), l.residual_px, l.ray_spread_mm);
+      std::printf("  LED %-4d %-20s (%.1f, %.1f, %.1f) mm +-%.1f, residual %.3f px, rays within %.2f mm", l.led,
+                  l.photo.c_str(), l.position->x(), l.position->y(), l.position->z(), l.position_sigma_mm, l.residual_px,
+                  l.ray_spread_mm);
     else if (l.located)
-      std::printf("  LED %-4d %-20s direction (%.4f, %.4f, %.4f) (one highlight: no position)", l.led, l.photo.c_str(),
-                  l.direction.x(), l.direction.y(), l.direction.z());
+      std::printf("  LED %-4d %-20s direction (%.4f, %.4f, %.4f) (one highlight: no position%s)", l.led, l.photo.c_str(),
+                  l.direction.x(), l.direction.y(), l.direction.z(),
+                  l.from_nominal_deg ? ", placed at the nominal distance" : "");
     else
       std::printf("  LED %-4d %-20s not located", l.led, l.photo.c_str());
     if (l.from_nominal_deg) {
@@ -46,6 +49,14 @@ void print_lights(const calibration::LightCalibration& c, const fs::path& out) {
     std::printf("\n");
     for (const auto& note : l.notes) std::printf("             %s\n", note.c_str());
   }
+  std::string flagged, missing;
+  auto add = [](std::string& list, const std::string& item) { list += (list.empty() ? "" : ", ") + item; };
+  for (const auto& l : c.leds) {
+    if (l.flagged) add(flagged, std::to_string(l.led));
+    if (!l.located) add(missing, l.photo);
+  }
+  if (!flagged.empty()) std::printf("  flagged LEDs    %s (see their notes)\n", flagged.c_str());
+  if (!missing.empty()) std::printf("  not located     %s\n", missing.c_str());
 }
 
 }  // namespace
@@ -74,6 +85,9 @@ std::function<int()> add_calibrate_lights(CLI::App& calibrate) {
   sub->add_option("--view", o->view, "A session's view to use (default: the first with lit frames)");
   sub->add_option("--max-nominal-shift", o->c.max_nominal_shift_mm,
                   "Flag LEDs this far from their nominal position, mm (default 10)")->check(CLI::PositiveNumber);
+  sub->add_option("--max-position-sigma", o->c.max_position_sigma_mm,
+                  "Flag LEDs whose position is this uncertain (for 0.05 px of highlight error), mm (default 3)")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--transfer", o->transfer, "How photos encode light: auto, srgb, linear")
       ->check(CLI::IsMember({"auto", "srgb", "linear"}));
   sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);

@@ -83,3 +83,38 @@ TEST_CASE("rig files: the device options of the example real rig parse as the dr
   bad = {{"transfer", "gamma"}};
   CHECK_THROWS_WITH(bad.get<V4l2CameraOptions>(), Contains("transfer must be"));
 }
+
+TEST_CASE("rig files: a dome's LEDs from lights.json (btfkit calibrate lights), checked", "[acquisition][rig]") {
+  test::TempDir dir("rig-lights");
+  const auto rig_with = [&](const std::string& dome) {
+    std::ofstream(dir / "rig.json") << R"({"cameras": [{"model_file": ")" << (kRigs / "uvc-camera.json").string()
+                                    << R"("}], "plan": {"exposures_us": [1000]}, "board_file": ")" << (kRigs / "board.json").string() << R"(", "dome": )"
+                                    << dome << "}";
+    return dir / "rig.json";
+  };
+  // LED 1 measured with two spheres (a position), LED 0 with one (a direction), listed out of order.
+  std::ofstream(dir / "lights.json") << R"({"format": "btfkit-lights", "version": 1, "leds": [
+      {"image": "b.png", "led": 1, "located": true, "position_mm": [10, -20, 290], "direction": [0.0344, -0.0688, 0.9970]},
+      {"image": "a.png", "led": 0, "located": true, "position_mm": null, "direction": [0.6, 0, 0.8]}]})";
+  const RigFile r = read_rig_file(rig_with(R"({"lights_file": "lights.json", "radius_mm": 300})"));
+  REQUIRE(r.dome->leds_mm.size() == 2);
+  CHECK((r.dome->leds_mm[0] - Eigen::Vector3d(180, 0, 240)).norm() < 1e-9);
+  CHECK((r.dome->leds_mm[1] - Eigen::Vector3d(10, -20, 290)).norm() < 1e-9);
+
+  CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"lights_file": "lights.json"})")),
+                    Contains("lights.json") && Contains("LED 0 has a direction only: give the dome's radius_mm"));
+  CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"lights_file": "lights.json", "lp_file": "x.lp", "radius_mm": 300})")),
+                    Contains("give one of leds_mm, lp_file and lights_file"));
+  std::ofstream(dir / "lost.json") << R"({"format": "btfkit-lights", "version": 1, "leds": [
+      {"image": "a.png", "led": 0, "located": false, "position_mm": null, "direction": null}]})";
+  CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"lights_file": "lost.json", "radius_mm": 300})")),
+                    Contains("lost.json") && Contains("LED 0 was not located (a.png)"));
+  std::ofstream(dir / "twice.json") << R"({"format": "btfkit-lights", "version": 1, "leds": [
+      {"led": 0, "position_mm": [0, 0, 300]}, {"led": 0, "position_mm": [0, 0, 300]}]})";
+  CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"lights_file": "twice.json"})")), Contains("LED 0 is listed twice"));
+  std::ofstream(dir / "gap.json") << R"({"format": "btfkit-lights", "version": 1, "leds": [
+      {"led": 0, "position_mm": [0, 0, 300]}, {"led": 5, "position_mm": [0, 0, 300]}]})";
+  CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"lights_file": "gap.json"})")), Contains("led 5 is not in 0..1"));
+  std::ofstream(dir / "other.json") << R"({"format": "btfkit-model"})";
+  CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"lights_file": "other.json"})")), Contains("is not a btfkit-lights file"));
+}

@@ -1,5 +1,5 @@
-// Light calibration on the simulator's sphere captures, against its truth: two chrome spheres on
-// the board, LEDs 3 mm (1 sigma per axis) off their nominal positions, noise, a black level and
+// Light calibration on the simulator's sphere captures, against its truth: chrome spheres on the
+// board, LEDs 3 mm (1 sigma per axis) off their nominal positions, noise, a black level and
 // blooming highlights; one camera at the normal.
 #include <catch2/catch.hpp>
 
@@ -9,78 +9,121 @@
 
 #include <nlohmann/json.hpp>
 
+#include "acquisition/rig_file.hpp"
 #include "calibration/light_calibration.hpp"
 #include "core/ground_truth.hpp"
-#include "core/session.hpp"
+#include "core/json_io.hpp"
 #include "sim/sim_capture.hpp"
-#include "support/sim_fixture.hpp"
+#include "support/light_sim.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace btfkit;
 namespace fs = std::filesystem;
 
+namespace {
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+struct Errors {
+  double worst_sphere = 0, worst_highlight_px = 0;
+  std::vector<double> pos, dir, nominal;
+  std::vector<bool> poorly_placed;  // flagged: position_sigma_mm beyond the options' bound
+  double worst_well_placed() const {
+    double w = 0;
+    for (size_t i = 0; i < pos.size(); ++i)
+      if (!poorly_placed[i]) w = std::max(w, pos[i]);
+    return w;
+  }
+};
+
+// Calibrates the session and compares with its truth.
+Errors calibrate_and_compare(const fs::path& session, calibration::LightCalibration* out = nullptr) {
+  const Session s = read_session(session);
+  const GroundTruth truth = read_ground_truth(session);
+  const test::LightPhotos in = test::light_photos(s);
+  const CameraModel& cam = s.header.cameras.front().model;
+  calibration::LightCalibrationOptions o;
+  o.spheres.radius_mm = 12.7;
+  o.spheres.count = int(truth.header.extra["spheres"].size());
+  const calibration::LightCalibration cal = calibration::calibrate_lights(in.photos, s.board, cam, o, &in.nominal);
+  Errors e;
+  REQUIRE(int(cal.spheres.size()) == o.spheres.count);
+  std::vector<int> match;  // the true sphere of each found one
+  for (const auto& f : cal.spheres) {
+    double nearest = INFINITY;
+    int which = 0;
+    for (size_t t = 0; t < truth.header.extra["spheres"].size(); ++t) {
+      const double d = (f.sphere.centre - test::truth_vec3(truth.header.extra["spheres"][t]["centre_mm"])).norm();
+      if (d < nearest) nearest = d, which = int(t);
+    }
+    e.worst_sphere = std::max(e.worst_sphere, nearest);
+    match.push_back(which);
+  }
+  // Every LED located with a position; its highlights where the truth puts them.
+  REQUIRE(cal.located == long(in.photos.size()));
+  REQUIRE(cal.positions == long(in.photos.size()));
+  const nlohmann::json true_leds = truth.header.extra["led_positions_mm"];
+  for (size_t i = 0; i < cal.leds.size(); ++i) {
+    const auto& l = cal.leds[i];
+    const Eigen::Vector3d t = test::truth_vec3(true_leds[size_t(l.led)]);
+    e.pos.push_back((*l.position - t).norm());
+    e.dir.push_back(test::angle_deg(l.direction, t));
+    e.nominal.push_back((in.nominal.at(l.led) - t).norm());
+    e.poorly_placed.push_back(l.position_sigma_mm > o.max_position_sigma_mm);
+    const FrameTruth& ft = truth.frame(s.frames[i].frame);
+    REQUIRE(l.highlight_px.size() == cal.spheres.size());
+    for (size_t k = 0; k < cal.spheres.size(); ++k)
+      if (l.highlight_px[k] && ft.highlights_px[size_t(match[k])])
+        e.worst_highlight_px = std::max(e.worst_highlight_px, (*l.highlight_px[k] - *ft.highlights_px[size_t(match[k])]).norm());
+  }
+  if (out) *out = cal;
+  return e;
+}
+
+}  // namespace
+
 TEST_CASE("light calibration on simulated sphere captures: spheres, LED directions and positions against the truth",
           "[lights][sim]") {
   test::TempDir dir("lights-sim");
-  sim::SimConfig c;
-  c.camera.width = 1280;
-  c.camera.height = 960;
-  c.camera.supersampling = 3;
-  c.views = {1, 0, {}};
-  c.dome.layout = {12, 70, {}};
-  c.dome.position_jitter_mm = 3;
-  c.sensor.exposure_us = 30000;
-  c.sensor.black_level = 0.01;
-  c.spheres = sim::SimSpheresConfig{};
-  c.truth_texels_per_mm = 1;
-  c.truth_supersampling = 1;
-  sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
-  const Session s = read_session(dir.path / "s");
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  // Two spheres on the board (the sim's default places, 79 mm apart along x).
+  sim::SimConfig c = test::light_sim_config(12);
+  sim::run_sim_capture(c, dir.path / "two", {.enabled = false});
+  calibration::LightCalibration cal;
+  const Errors two = calibrate_and_compare(dir.path / "two", &cal);
+  // Three: one more off their line.
+  const Eigen::Vector3d a = c.sphere_centres().front();
+  c.spheres->centres_mm = std::vector<Eigen::Vector3d>{a, -a + 2 * a.z() * Eigen::Vector3d::UnitZ(),
+                                                       {-0.84 * a.x(), 0.84 * a.x(), a.z()}};
+  sim::run_sim_capture(c, dir.path / "three", {.enabled = false});
+  const Errors three = calibrate_and_compare(dir.path / "three");
+  for (const auto* e : {&two, &three}) {
+    std::printf("lights (sim, %s spheres): centres within %.3f mm, highlights within %.3f px; LED directions within %.3f "
+                "deg (median %.3f); positions median %.2f mm, max %.2f mm (nominal ones: median %.2f mm)\n",
+                e == &two ? "two" : "three", e->worst_sphere, e->worst_highlight_px,
+                *std::max_element(e->dir.begin(), e->dir.end()), median(e->dir), median(e->pos),
+                *std::max_element(e->pos.begin(), e->pos.end()), median(e->nominal));
+    // The bounds are 0.2 mm and 0.5 degrees; these are 2-3 times what is measured, so that a
+    // regression shows.
+    CHECK(e->worst_sphere < 0.05);
+    CHECK(e->worst_highlight_px < 0.15);
+    CHECK(*std::max_element(e->dir.begin(), e->dir.end()) < 0.2);
+    CHECK(median(e->pos) < median(e->nominal));  // the calibration finds where the LEDs really are
+  }
+  // Three spheres: every LED within 3 mm. Two: those whose position is well determined; the LEDs in
+  // line with the two spheres are flagged as poorly placed instead (docs/calibration.md).
+  CHECK(*std::max_element(three.pos.begin(), three.pos.end()) < 3);
+  CHECK(std::none_of(three.poorly_placed.begin(), three.poorly_placed.end(), [](bool b) { return b; }));
+  CHECK(median(two.pos) < 2);
+  CHECK(two.worst_well_placed() < 3);
+  for (size_t i = 0; i < two.pos.size(); ++i)
+    if (two.pos[i] > 3) CHECK(two.poorly_placed[i]);
 
-  std::vector<calibration::LightPhoto> photos;
-  std::map<int, Eigen::Vector3d> nominal;
-  for (const auto& f : s.frames) {
-    photos.push_back({s.dir / f.file, f.file, f.light, {}});
-    nominal[f.light] = f.light_pos_mm;
-  }
-  calibration::LightCalibrationOptions o;
-  o.spheres.radius_mm = 12.7;
-  o.spheres.count = 2;
-  const calibration::LightCalibration cal =
-      calibration::calibrate_lights(photos, s.board, s.header.cameras.front().model, o, &nominal);
-
-  // Sphere centres.
-  const nlohmann::json true_spheres = truth.header.extra["spheres"];
-  REQUIRE(cal.spheres.size() == 2);
-  double worst_sphere = 0;
-  for (const auto& f : cal.spheres) {
-    double nearest = INFINITY;
-    for (const auto& t : true_spheres)
-      nearest = std::min(nearest, (f.sphere.centre - Eigen::Vector3d(t["centre_mm"][0], t["centre_mm"][1], t["centre_mm"][2])).norm());
-    worst_sphere = std::max(worst_sphere, nearest);
-  }
-  // LEDs: every one located, with a position; its direction from the sample centre and its position.
-  const nlohmann::json true_leds = truth.header.extra["led_positions_mm"];
-  REQUIRE(cal.located == 12);
-  REQUIRE(cal.positions == 12);
-  std::vector<double> pos_err, dir_err, nominal_err;
-  for (const auto& l : cal.leds) {
-    const Eigen::Vector3d t(true_leds[size_t(l.led)][0], true_leds[size_t(l.led)][1], true_leds[size_t(l.led)][2]);
-    pos_err.push_back((*l.position - t).norm());
-    dir_err.push_back(std::acos(std::clamp(l.direction.dot(t.normalized()), -1.0, 1.0)) * 180 / M_PI);
-    nominal_err.push_back((nominal.at(l.led) - t).norm());
-  }
-  auto median = [](std::vector<double> v) {
-    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-    return v[v.size() / 2];
-  };
-  const double max_dir = *std::max_element(dir_err.begin(), dir_err.end());
-  const double max_pos = *std::max_element(pos_err.begin(), pos_err.end());
-  std::printf("lights (sim): sphere centres within %.3f mm; LED directions within %.3f deg (median %.3f); positions "
-              "median %.2f mm, max %.2f mm (nominal ones: median %.2f mm)\n",
-              worst_sphere, max_dir, median(dir_err), median(pos_err), max_pos, median(nominal_err));
-  CHECK(worst_sphere < 0.2);
-  CHECK(max_dir < 0.5);
-  CHECK(median(pos_err) < 3);
-  CHECK(median(pos_err) < median(nominal_err));  // the calibration finds where the LEDs really are
+  // lights.json as a rig file reads it: the measured positions in LED order.
+  write_json_file(dir.path / "lights.json", calibration::lights_json(cal, 12.7));
+  const std::vector<Eigen::Vector3d> read = acquisition::read_lights_file(dir.path / "lights.json", 0);
+  REQUIRE(read.size() == cal.leds.size());
+  for (const auto& l : cal.leds) CHECK((read[size_t(l.led)] - *l.position).norm() < 1e-9);
 }

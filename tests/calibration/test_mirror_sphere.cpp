@@ -89,4 +89,21 @@ TEST_CASE("mirror sphere: a highlight's pixel gives a ray through the LED, two s
               rms_rays, rms_fit);
   CHECK(rms_fit <= rms_rays * 1.001);
   CHECK(rms_fit < 10);
+
+  // The reported uncertainty against Monte Carlo: with sigma px of noise, the fits' RMS spread along
+  // the weakest direction is mm_per_px x sigma (linearised covariance sigma^2 (J^T J)^-1).
+  const LedFit exact = refine_led_position(obs, kLed);
+  REQUIRE(exact.mm_per_px > 0);
+  const double sigma = 0.02;
+  std::normal_distribution<double> small(0, sigma);
+  double sq_weak = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    std::vector<HighlightObservation> noisy = obs;
+    for (auto& o : noisy) o.pixel += Eigen::Vector2d(small(rng), small(rng));
+    const LedFit fit = refine_led_position(noisy, kLed);
+    sq_weak += std::pow((fit.position - kLed).dot(exact.weakest), 2);
+  }
+  const double rms_weak = std::sqrt(sq_weak / 400);
+  std::printf("lights: spread along the weakest direction %.3f mm, predicted %.3f mm\n", rms_weak, exact.mm_per_px * sigma);
+  CHECK(rms_weak == Approx(exact.mm_per_px * sigma).epsilon(0.15));
 }
