@@ -76,8 +76,7 @@ LightCalibration calibrate_lights(const std::vector<LightPhoto>& photos, const B
   out.pose = *r.pose;
   out.pose_rms_px = r.pose_rms_px;
   out.spheres = find_spheres(median, camera, out.pose, board, o.spheres, &out.spheres_left_out);
-  if (out.spheres.empty())
-  {
+  if (out.spheres.empty()) {
     std::string why;
     for (const std::string& w : out.spheres_left_out) why += (why.empty() ? "" : "; ") + w;
     throw Error("calibrate lights: no sphere could be measured: " + why);

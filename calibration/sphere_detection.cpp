@@ -184,8 +184,10 @@ SphereFit fit_sphere(const Image& median, const CameraModel& cam, const CameraPo
     const auto d = disc_of(cam, pose, s);
     if (!d) throw Error("spheres: " + which + " is behind the camera");
     // Edge points along radial profiles: where the profile first leaves the sphere's own dark
-    // level, located at the level halfway to what lies just outside (a symmetric blur puts the
-    // outline there, whatever is outside: the board's white, a tag's black ink, the table).
+    // level, located at the level halfway to what lies outside, read 3 px past that first rise
+    // where the blurred edge has risen fully (at 2 px it had not, and the spheres came out 0.1 mm
+    // too far). A symmetric blur puts the outline at that level, whatever is outside: the board's
+    // white, a tag's black ink, the table.
     std::vector<Ray> edges;
     std::vector<Vector2d> edge_px;
     int off = 0;

@@ -41,7 +41,7 @@ struct HighlightOptions {
   double min_contrast = 8;     // the blob's peak over the disc's median luminance, at least
   double level = 0.5;          // pixels at or above this fraction of the peak form the blob
   int min_pixels = 1;
-  bool refine = true;          // the centroid over a window around the blob (below); false: the blob's
+  bool refine = true;          // the centroid over a window around the blob; false: the blob's own
 };
 
 struct Highlight {
