@@ -47,7 +47,7 @@ LightCalibration calibrate_lights(const std::vector<LightPhoto>& photos, const B
   // The median of (some of) the photos: the board lit evenly, the spheres dark, no highlights.
   // A photo that cannot be read, or is not the camera's size, is left out here and reported below.
   auto load = [&](const LightPhoto& p) {
-    Image im = load_image(p.path, p.load);
+    Image im = p.prepare ? p.prepare() : load_image(p.path, p.load);
     if (im.width != camera.width || im.height != camera.height)
       throw Error("the photo is " + std::to_string(im.width) + "x" + std::to_string(im.height) + ", the camera model " +
                   std::to_string(camera.width) + "x" + std::to_string(camera.height));
@@ -188,6 +188,29 @@ LightCalibration calibrate_lights(const std::vector<LightPhoto>& photos, const B
     }
   });
   for (const auto& l : out.leds) out.located += l.located, out.positions += l.position.has_value();
+  return out;
+}
+
+SessionLightPhotos session_light_photos(const Session& session, int view, const SessionMergeOptions& merge) {
+  SessionLightPhotos out;
+  for (const auto& f : session.frames)
+    if (view < 0 && f.light >= 0) view = f.view;
+  out.view = view;
+  const SessionInputs in = session_inputs(session, merge);
+  out.brackets = 0;
+  for (const rectify::BatchInput& b : in.inputs) {
+    const rectify::FrameContext& c = b.context;
+    if (!c.view || *c.view != view || !c.light || *c.light < 0 || out.nominal.count(*c.light)) continue;
+    LightPhoto p{b.path, b.source, *c.light, b.load, {}};
+    if (b.prepare) {
+      p.prepare = [prepare = b.prepare] { return prepare().photo; };
+      out.brackets += b.sources.is_array() && b.sources.size() > 1;
+    }
+    out.photos.push_back(std::move(p));
+    out.nominal[*c.light] = c.light_pos_mm ? *c.light_pos_mm : Vector3d::Zero();
+    out.camera = b.camera;
+  }
+  if (out.photos.empty()) throw Error("calibrate lights: the session has no lit frame of view " + std::to_string(view));
   return out;
 }
 

@@ -6,6 +6,7 @@
 // and with two spheres or more the LED's position (the rays' closest point, refined by the
 // highlights' image-space error), with one sphere its direction only.
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -13,6 +14,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "calibration/session_brackets.hpp"
 #include "calibration/sphere_detection.hpp"
 #include "core/board.hpp"
 #include "core/camera_model.hpp"
@@ -25,7 +27,24 @@ struct LightPhoto {
   std::string name;  // as reported
   int led = 0;
   ImageLoadOptions load;
+  // Makes the photo when it is not the one image at `path` (a merged exposure bracket); empty:
+  // load_image(path, load).
+  std::function<Image()> prepare;
 };
+
+// A session's photos for light calibration: one per LED of one view (`view` < 0: the first view
+// with lit frames), each LED's exposure bracket merged and its dark frames subtracted
+// (calibration/session_brackets.hpp) so that highlights are not clipped; a session of single
+// exposures gives each LED's first frame. With the rig's nominal positions (sample frame) and the
+// first camera's model. The photos read `session` when prepared: it must outlive them.
+struct SessionLightPhotos {
+  std::vector<LightPhoto> photos;
+  std::map<int, Eigen::Vector3d> nominal;
+  int view = -1;
+  long brackets = 0;  // photos merged from more than one exposure
+  std::string camera;  // the id of the camera of that view
+};
+SessionLightPhotos session_light_photos(const Session& session, int view, const SessionMergeOptions& merge = {});
 
 struct LightCalibrationOptions {
   SphereSearchOptions spheres;

@@ -2,7 +2,6 @@
 #include <cstdio>
 #include <map>
 #include <memory>
-#include <set>
 
 #include <nlohmann/json.hpp>
 
@@ -107,26 +106,24 @@ std::function<int()> add_calibrate_lights(CLI::App& calibrate) {
     if (!o->board.empty()) board = load_board(o->board);
     if (!o->camera.empty()) camera = read_json_file_as<CameraModel>(o->camera);
     const Transfer transfer = parse_transfer(o->transfer);
+    std::optional<Session> session;  // the photos of a session read it when prepared
+    long brackets = 0;
     if (fs::exists(fs::path(o->images) / "session.json")) {
-      const Session s = read_session(o->images);
-      if (!board) board = s.board;
-      int view = o->view;
-      for (const auto& f : s.frames)
-        if (view < 0 && f.light >= 0) view = f.view;
-      std::set<int> seen;
-      for (const auto& f : s.frames) {
-        if (f.view != view || f.light < 0 || !seen.insert(f.light).second) continue;  // an LED's first frame
-        const SessionCamera& cam = s.header.camera(f.camera);
-        if (!camera) camera = cam.model;
-        photos.push_back({s.dir / f.file, f.file, f.light, {o->transfer == "auto" ? cam.transfer : transfer}});
-        nominal[f.light] = f.light_pos_mm;
-      }
-      if (photos.empty()) throw Error("calibrate lights: the session has no lit frame of view " + std::to_string(view));
+      session = read_session(o->images);
+      if (!board) board = session->board;
+      calibration::SessionLightPhotos sp = calibration::session_light_photos(*session, o->view);
+      const SessionCamera& cam = session->header.camera(sp.camera);
+      if (!camera) camera = cam.model;
+      for (auto& p : sp.photos)
+        if (o->transfer != "auto") p.load.transfer = transfer;
+      photos = std::move(sp.photos);
+      nominal = std::move(sp.nominal);
+      brackets = sp.brackets;
     } else {
       if (!board || !camera) throw Error("calibrate lights: photos need --board and --camera (a session has its own)");
       int led = 0;
       for (const auto& in : rectify::inputs_from_images(o->images))
-        photos.push_back({in.path, in.path.filename().string(), led++, {transfer}});
+        photos.push_back({in.path, in.path.filename().string(), led++, {transfer}, {}});
     }
     const calibration::LightCalibration c =
         calibration::calibrate_lights(photos, *board, *camera, o->c, nominal.empty() ? nullptr : &nominal);
@@ -135,8 +132,10 @@ std::function<int()> add_calibrate_lights(CLI::App& calibrate) {
     write_json_file(o->out, j);
     if (o->json)
       std::printf("%s\n", j.dump(2).c_str());
-    else
+    else {
       print_lights(c, o->out);
+      if (brackets > 0) std::printf("  brackets        %ld of the photos merged from their exposures (highlights unclipped)\n", brackets);
+    }
     return c.located > 0 ? 0 : 1;
   };
 }

@@ -66,7 +66,7 @@ TEST_CASE("light calibration: bad photos are named and left out, the rest is cal
   sim::run_sim_capture(c, dir.path / "one", {.enabled = false});
   const Session one = read_session(dir.path / "one");
 
-  test::LightPhotos in = test::light_photos(s);
+  calibration::SessionLightPhotos in = calibration::session_light_photos(s, -1);
   REQUIRE(in.photos.size() == 12);
   const CameraModel& cam = s.header.cameras.front().model;
   auto truth_of = [&](int led) -> const FrameTruth& {
@@ -97,12 +97,12 @@ TEST_CASE("light calibration: bad photos are named and left out, the rest is cal
   {
     const Image p(cam.width, cam.height, 3, float(c.sensor.black_level));
     save_image(p, dir.path / "dark.exr");
-    in.photos.push_back({dir.path / "dark.exr", "dark.exr", 11, {}});
+    in.photos.push_back({dir.path / "dark.exr", "dark.exr", 11, {}, {}});
   }
   // An unreadable file.
   {
     std::ofstream(dir.path / "broken.png") << "not a png";
-    in.photos.push_back({dir.path / "broken.png", "broken.png", 11, {}});
+    in.photos.push_back({dir.path / "broken.png", "broken.png", 11, {}, {}});
   }
 
   calibration::LightCalibrationOptions o;
@@ -155,7 +155,7 @@ TEST_CASE("light calibration: bad photos are named and left out, the rest is cal
     REQUIRE(width < cam.width);
     CameraModel cut = cam;
     cut.width = width;
-    test::LightPhotos half = test::light_photos(s);
+    calibration::SessionLightPhotos half = calibration::session_light_photos(s, -1);
     for (auto& p : half.photos) {
       const fs::path to = dir.path / ("cut-" + std::to_string(p.led) + ".exr");
       save_image(crop_width(load_image(p.path), width), to);
@@ -193,7 +193,7 @@ TEST_CASE("light calibration with one sphere: directions within 1 degree", "[lig
     sim::run_sim_capture(c, sd, {.enabled = false});
     const Session s = read_session(sd);
     const GroundTruth truth = read_ground_truth(sd);
-    const test::LightPhotos in = test::light_photos(s);
+    const calibration::SessionLightPhotos in = calibration::session_light_photos(s, -1);
     calibration::LightCalibrationOptions o;
     o.spheres.count = 1;
     const bool far = radius > 1000;

@@ -43,8 +43,8 @@ struct Errors {
 Errors calibrate_and_compare(const fs::path& session, calibration::LightCalibration* out = nullptr) {
   const Session s = read_session(session);
   const GroundTruth truth = read_ground_truth(session);
-  const test::LightPhotos in = test::light_photos(s);
-  const CameraModel& cam = s.header.cameras.front().model;
+  const calibration::SessionLightPhotos in = calibration::session_light_photos(s, -1);
+  const CameraModel& cam = s.header.camera(in.camera).model;
   calibration::LightCalibrationOptions o;
   o.spheres.radius_mm = 12.7;
   o.spheres.count = int(truth.header.extra["spheres"].size());
@@ -66,14 +66,15 @@ Errors calibrate_and_compare(const fs::path& session, calibration::LightCalibrat
   REQUIRE(cal.located == long(in.photos.size()));
   REQUIRE(cal.positions == long(in.photos.size()));
   const nlohmann::json true_leds = truth.header.extra["led_positions_mm"];
-  for (size_t i = 0; i < cal.leds.size(); ++i) {
-    const auto& l = cal.leds[i];
+  for (const auto& l : cal.leds) {
     const Eigen::Vector3d t = test::truth_vec3(true_leds[size_t(l.led)]);
     e.pos.push_back((*l.position - t).norm());
     e.dir.push_back(test::angle_deg(l.direction, t));
     e.nominal.push_back((in.nominal.at(l.led) - t).norm());
     e.poorly_placed.push_back(l.position_sigma_mm > o.max_position_sigma_mm);
-    const FrameTruth& ft = truth.frame(s.frames[i].frame);
+    const auto frame = std::find_if(s.frames.begin(), s.frames.end(), [&](const FrameRecord& f) { return f.light == l.led; });
+    REQUIRE(frame != s.frames.end());
+    const FrameTruth& ft = truth.frame(frame->frame);
     REQUIRE(l.highlight_px.size() == cal.spheres.size());
     for (size_t k = 0; k < cal.spheres.size(); ++k)
       if (l.highlight_px[k] && ft.highlights_px[size_t(match[k])])
@@ -126,4 +127,32 @@ TEST_CASE("light calibration on simulated sphere captures: spheres, LED directio
   const std::vector<Eigen::Vector3d> read = acquisition::read_lights_file(dir.path / "lights.json", 0);
   REQUIRE(read.size() == cal.leds.size());
   for (const auto& l : cal.leds) CHECK((read[size_t(l.led)] - *l.position).norm() < 1e-9);
+}
+
+TEST_CASE("light calibration on a session of exposure brackets: each LED's bracket merged, nothing clipped",
+          "[lights][sim]") {
+  test::TempDir dir("lights-brackets");
+  const sim::SimConfig c = test::light_sim_config(6, 4);
+  sim::SimRunOptions bracket;
+  bracket.exposures_us = {30000, 300, 3};
+  bracket.dark_frames = 1;
+  sim::run_sim_capture(c, dir.path / "s", {.enabled = false}, bracket);
+  const Session s = read_session(dir.path / "s");
+  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  REQUIRE(s.frames.size() == 6 * 3 + 3);  // three exposures per LED, a dark frame per exposure
+  const calibration::SessionLightPhotos in = calibration::session_light_photos(s, -1);
+  REQUIRE(in.photos.size() == 6);
+  CHECK(in.brackets == 6);
+  // The merged photo: radiance per microsecond, the highlights far above the board and unclipped.
+  const Image merged = in.photos.front().prepare();
+  float peak = 0;
+  for (float v : merged.pixels) peak = std::max(peak, v);
+  const double full_scale_at_30ms = 1.0 / 30000;
+  CHECK(peak > 100 * full_scale_at_30ms);
+  const calibration::LightCalibration cal =
+      calibration::calibrate_lights(in.photos, s.board, s.header.camera(in.camera).model, {}, &in.nominal);
+  CHECK(cal.located == 6);
+  CHECK(cal.positions == 6);
+  for (const auto& l : cal.leds)
+    CHECK(test::angle_deg(l.direction, test::truth_vec3(truth.header.extra["led_positions_mm"][size_t(l.led)])) < 0.2);
 }
