@@ -197,7 +197,6 @@ SessionLightPhotos session_light_photos(const Session& session, int view, const 
     if (view < 0 && f.light >= 0) view = f.view;
   out.view = view;
   const SessionInputs in = session_inputs(session, merge);
-  out.brackets = 0;
   for (const rectify::BatchInput& b : in.inputs) {
     const rectify::FrameContext& c = b.context;
     if (!c.view || *c.view != view || !c.light || *c.light < 0 || out.nominal.count(*c.light)) continue;
