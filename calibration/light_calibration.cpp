@@ -23,21 +23,6 @@ void LightCalibrationOptions::validate() const {
     throw Error("calibrate lights: highlight_sigma_px and max_position_sigma_mm must be positive");
 }
 
-namespace {
-
-// The 90th percentile of the luminance of every 4th pixel of every 4th row: the lit board's level
-// (the median might be the background around it).
-double lit_level(const Image& im) {
-  std::vector<float> v;
-  for (int y = 0; y < im.height; y += 4)
-    for (int x = 0; x < im.width; x += 4) v.push_back(rectify::luminance_at(im, size_t(y) * size_t(im.width) + size_t(x)));
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + long(v.size() * 9 / 10), v.end());
-  return v[v.size() * 9 / 10];
-}
-
-}  // namespace
-
 LightCalibration calibrate_lights(const std::vector<LightPhoto>& photos, const Board& board, const CameraModel& camera,
                                   const LightCalibrationOptions& o, const std::map<int, Vector3d>* nominal) {
   o.validate();

@@ -24,6 +24,15 @@ std::string num(double v, const char* fmt = "%.2f") {
 
 float lum(const Image& im, int x, int y) { return rectify::luminance_at(im, size_t(y) * size_t(im.width) + size_t(x)); }
 
+// The element at fraction q of the sorted values (q = 0.5: the median); reorders `v`, which must
+// not be empty.
+template <class T>
+T quantile(std::vector<T>& v, double q) {
+  const auto k = v.begin() + long(std::min(v.size() - 1, size_t(q * double(v.size()))));
+  std::nth_element(v.begin(), k, v.end());
+  return *k;
+}
+
 // Bilinear sample of a 1-channel image; NaN outside.
 double sample(const Image& im, double x, double y) {
   if (!(x >= 0 && y >= 0 && x < im.width - 1 && y < im.height - 1)) return NAN;
@@ -58,13 +67,6 @@ double distance_to_line(const Vector3d& p, const Ray& r) {
 
 }  // namespace
 
-namespace {
-// One sphere from its coarse position: its silhouette in the median, the centre whose tangent rays
-// the edge points are. Throws Error (starting with "spheres: `which`") when that fails.
-SphereFit fit_sphere(const Image& median, const CameraModel& cam, const CameraPose& pose, const Sphere& start,
-                     bool given, const SphereSearchOptions& o, const std::string& which);
-}  // namespace
-
 void SphereSearchOptions::validate() const {
   if (!(radius_mm > 0)) throw Error("spheres: radius_mm must be positive");
   if (count < 1 || count > 16) throw Error("spheres: count must be 1..16");
@@ -88,11 +90,147 @@ Image median_luminance(const std::vector<const Image*>& photos, int median_photo
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       for (size_t k = 0; k < use.size(); ++k) v[k] = lum(*use[k], x, y);
-      std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-      out.at(x, y) = v[v.size() / 2];
+      out.at(x, y) = quantile(v, 0.5);
     }
   return out;
 }
+
+namespace {
+
+// One sphere from its coarse position: its silhouette in the median, the centre whose tangent rays
+// the edge points are. Throws Error (starting with "spheres: `which`") when that fails.
+SphereFit fit_sphere(const Image& median, const CameraModel& cam, const CameraPose& pose, const Sphere& start,
+                     bool given, const SphereSearchOptions& o, const std::string& which) {
+  const double R = o.radius_mm;
+  Sphere s = start;
+  SphereFit fit;
+  for (int round = 0; round < 3; ++round) {
+    const auto d = disc_of(cam, pose, s);
+    if (!d) throw Error("spheres: " + which + " is behind the camera");
+    // Edge points along radial profiles: where the profile first leaves the sphere's own dark
+    // level, located at the level halfway to what lies outside, read 3 px past that first rise
+    // where the blurred edge has risen fully (at 2 px it had not, and the spheres came out 0.1 mm
+    // too far). A symmetric blur puts the outline at that level, whatever is outside: the board's
+    // white, a tag's black ink, the table.
+    std::vector<Ray> edges;
+    int off = 0;
+    std::vector<float> interior_values;
+    for (int y = int(d->centre.y() - 0.6 * d->radius); y <= int(d->centre.y() + 0.6 * d->radius); y += 2)
+      for (int x = int(d->centre.x() - 0.6 * d->radius); x <= int(d->centre.x() + 0.6 * d->radius); x += 2)
+        if (x >= 0 && y >= 0 && x < median.width && y < median.height && (Vector2d(x, y) - d->centre).norm() < 0.6 * d->radius)
+          interior_values.push_back(median.at(x, y));
+    if (interior_values.empty()) throw Error("spheres: " + which + " is outside the photo");
+    const double interior = quantile(interior_values, 0.5);
+    // The first round searches widely (the coarse centre is a grid point), later ones near the outline.
+    const double lo = round == 0 ? 0.6 : 0.85, hi = round == 0 ? 1.4 : 1.15;
+    const double profile_step = 0.25, outside_px = 3;
+    for (int p = 0; p < o.profiles; ++p) {
+      const double a = 2 * M_PI * p / o.profiles;
+      const Vector2d u(std::cos(a), std::sin(a));
+      std::vector<double> ts, vs;
+      bool leaves = false;
+      for (double t = lo * d->radius; t <= hi * d->radius + outside_px; t += profile_step) {
+        const Vector2d q = d->centre + t * u;
+        const double v = sample(median, q.x(), q.y());
+        if (std::isnan(v)) {
+          leaves = true;
+          break;
+        }
+        ts.push_back(t);
+        vs.push_back(v);
+      }
+      if (leaves) {
+        ++off;
+        continue;
+      }
+      // First sample clearly above the sphere's level (twice it, and a percent of the board's).
+      const size_t ahead = size_t(outside_px / profile_step);
+      size_t i = 0;
+      while (i + ahead < vs.size() && !(vs[i] > 2 * interior + 0.01 * std::max(vs[i + ahead], 1e-6))) ++i;
+      if (i + ahead >= vs.size() || i == 0) continue;
+      const double outside = vs[i + ahead];
+      if (!(outside > 2.5 * interior)) continue;  // too little contrast to place an outline
+      const double mid = 0.5 * (interior + outside);
+      size_t j = i > ahead ? i - ahead : 0;
+      while (j + 1 < i + ahead && !(vs[j + 1] >= mid)) ++j;
+      if (!(vs[j] < mid && vs[j + 1] >= mid)) continue;
+      const double t = ts[j] + profile_step * (mid - vs[j]) / (vs[j + 1] - vs[j]);
+      const Vector2d e = d->centre + t * u;
+      edges.push_back(pixel_ray(cam, pose, e));
+    }
+    if (off > o.profiles / 4)
+      throw Error("spheres: " + which + " is partly outside the photo (" + std::to_string(off) + " of " +
+                  std::to_string(o.profiles) + " silhouette profiles leave it)");
+    if (int(edges.size()) < o.profiles / 2)
+      throw Error("spheres: " + which + ": too few silhouette edge points (" + std::to_string(edges.size()) + " of " +
+                  std::to_string(o.profiles) + " profiles find an outline near where a sphere of radius " + num(R) +
+                  " mm would have it: is radius_mm right?)");
+    // The centre whose tangent rays the edges are: distance(centre, ray) = R, Gauss-Newton.
+    std::vector<char> use(edges.size(), 1);
+    auto solve = [&] {
+      for (int it = 0; it < 20; ++it) {
+        Eigen::MatrixXd J(edges.size(), 3);
+        Eigen::VectorXd r(edges.size());
+        for (size_t e = 0; e < edges.size(); ++e) {
+          const Vector3d w = s.centre - edges[e].origin;
+          const Vector3d perp = w - w.dot(edges[e].dir) * edges[e].dir;
+          const double dist = perp.norm();
+          r[Eigen::Index(e)] = use[e] ? dist - R : 0;
+          J.row(Eigen::Index(e)) = use[e] ? Eigen::RowVector3d((perp / std::max(dist, 1e-12)).transpose())
+                                          : Eigen::RowVector3d::Zero();
+        }
+        const Vector3d step = (J.transpose() * J + 1e-9 * Eigen::Matrix3d::Identity()).ldlt().solve(-J.transpose() * r);
+        s.centre += step;
+        if (step.norm() < 1e-7) break;
+      }
+    };
+    // Residuals in pixels (mm at the sphere's depth times the focal length over the depth); edge
+    // points beyond 3 robust sigmas (a tag's edge next to the sphere) are dropped and it is solved again.
+    auto residuals_px = [&] {
+      const double px_per_mm = 0.5 * (cam.fx + cam.fy) / (pose.R * s.centre + pose.t).z();
+      std::vector<double> res;
+      for (const Ray& e : edges) res.push_back(std::abs(distance_to_line(s.centre, e) - R) * px_per_mm);
+      return res;
+    };
+    solve();
+    std::vector<double> res = residuals_px();
+    for (int pass = 0; pass < 3; ++pass) {  // reject on the current fit's residuals, solve again
+      std::vector<double> kept;
+      for (size_t e = 0; e < edges.size(); ++e)
+        if (use[e]) kept.push_back(res[e]);
+      const double limit = std::max(3 * 1.4826 * quantile(kept, 0.5), 0.3);
+      for (size_t e = 0; e < edges.size(); ++e) use[e] = res[e] <= limit;
+      solve();
+      res = residuals_px();
+    }
+    double sq = 0;
+    int n = 0;
+    for (size_t e = 0; e < edges.size(); ++e)
+      if (use[e]) sq += res[e] * res[e], ++n;
+    fit.silhouette_rms_px = std::sqrt(sq / std::max(n, 1));
+    fit.edge_points = n;
+  }
+  if (fit.silhouette_rms_px > 1.5)
+    throw Error("spheres: " + which + "'s silhouette fits no sphere of radius " + num(R) + " mm (residual " +
+                num(fit.silhouette_rms_px) + " px): is something else dark beside it?");
+  // A sphere lies on the board or near it (a given centre: near that): a silhouette whose sphere of
+  // this radius would sink into the board, or float well above it, says another radius. (The
+  // silhouette fixes the sphere's angular size: a smaller radius brings it nearer the camera.)
+  if (s.centre.z() < R - std::max(1.0, 0.1 * R))
+    throw Error("spheres: " + which + " with radius " + num(R) + " mm would sink " + num(R - s.centre.z()) +
+                " mm into the board: the silhouette says another radius (check radius_mm)");
+  if (!given && s.centre.z() > 1.5 * R)
+    throw Error("spheres: " + which + " with radius " + num(R) + " mm would float " + num(s.centre.z() - R) +
+                " mm above the board: the silhouette says another radius (check radius_mm; a sphere on a stand "
+                "needs its centre given)");
+  if (given && (s.centre - start.centre).norm() > 0.5 * R)
+    throw Error("spheres: " + which + " with radius " + num(R) + " mm is " + num((s.centre - start.centre).norm()) +
+                " mm from its given centre: the silhouette says another radius, or another centre");
+  fit.sphere = s;
+  return fit;
+}
+
+}  // namespace
 
 std::vector<SphereFit> find_spheres(const Image& median, const CameraModel& cam, const CameraPose& pose,
                                     const Board& board, const SphereSearchOptions& o, std::vector<std::string>* left_out) {
@@ -173,144 +311,6 @@ std::vector<SphereFit> find_spheres(const Image& median, const CameraModel& cam,
   return out;
 }
 
-namespace {
-
-SphereFit fit_sphere(const Image& median, const CameraModel& cam, const CameraPose& pose, const Sphere& start,
-                     bool given, const SphereSearchOptions& o, const std::string& which) {
-  const double R = o.radius_mm;
-  Sphere s = start;
-  SphereFit fit;
-  for (int round = 0; round < 3; ++round) {
-    const auto d = disc_of(cam, pose, s);
-    if (!d) throw Error("spheres: " + which + " is behind the camera");
-    // Edge points along radial profiles: where the profile first leaves the sphere's own dark
-    // level, located at the level halfway to what lies outside, read 3 px past that first rise
-    // where the blurred edge has risen fully (at 2 px it had not, and the spheres came out 0.1 mm
-    // too far). A symmetric blur puts the outline at that level, whatever is outside: the board's
-    // white, a tag's black ink, the table.
-    std::vector<Ray> edges;
-    std::vector<Vector2d> edge_px;
-    int off = 0;
-    std::vector<float> interior_values;
-    for (int y = int(d->centre.y() - 0.6 * d->radius); y <= int(d->centre.y() + 0.6 * d->radius); y += 2)
-      for (int x = int(d->centre.x() - 0.6 * d->radius); x <= int(d->centre.x() + 0.6 * d->radius); x += 2)
-        if (x >= 0 && y >= 0 && x < median.width && y < median.height && (Vector2d(x, y) - d->centre).norm() < 0.6 * d->radius)
-          interior_values.push_back(median.at(x, y));
-    if (interior_values.empty()) throw Error("spheres: " + which + " is outside the photo");
-    std::nth_element(interior_values.begin(), interior_values.begin() + long(interior_values.size() / 2), interior_values.end());
-    const double interior = interior_values[interior_values.size() / 2];
-    // The first round searches widely (the coarse centre is a grid point), later ones near the outline.
-    const double lo = round == 0 ? 0.6 : 0.85, hi = round == 0 ? 1.4 : 1.15;
-    const double profile_step = 0.25, outside_px = 3;
-    for (int p = 0; p < o.profiles; ++p) {
-      const double a = 2 * M_PI * p / o.profiles;
-      const Vector2d u(std::cos(a), std::sin(a));
-      std::vector<double> ts, vs;
-      bool leaves = false;
-      for (double t = lo * d->radius; t <= hi * d->radius + outside_px; t += profile_step) {
-        const Vector2d q = d->centre + t * u;
-        const double v = sample(median, q.x(), q.y());
-        if (std::isnan(v)) {
-          leaves = true;
-          break;
-        }
-        ts.push_back(t);
-        vs.push_back(v);
-      }
-      if (leaves) {
-        ++off;
-        continue;
-      }
-      // First sample clearly above the sphere's level (twice it, and a percent of the board's).
-      const size_t ahead = size_t(outside_px / profile_step);
-      size_t i = 0;
-      while (i + ahead < vs.size() && !(vs[i] > 2 * interior + 0.01 * std::max(vs[i + ahead], 1e-6))) ++i;
-      if (i + ahead >= vs.size() || i == 0) continue;
-      const double outside = vs[i + ahead];
-      if (!(outside > 2.5 * interior)) continue;  // too little contrast to place an outline
-      const double mid = 0.5 * (interior + outside);
-      size_t j = i > ahead ? i - ahead : 0;
-      while (j + 1 < i + ahead && !(vs[j + 1] >= mid)) ++j;
-      if (!(vs[j] < mid && vs[j + 1] >= mid)) continue;
-      const double t = ts[j] + profile_step * (mid - vs[j]) / (vs[j + 1] - vs[j]);
-      const Vector2d e = d->centre + t * u;
-      edge_px.push_back(e);
-      edges.push_back(pixel_ray(cam, pose, e));
-    }
-    if (off > o.profiles / 4)
-      throw Error("spheres: " + which + " is partly outside the photo (" + std::to_string(off) + " of " +
-                  std::to_string(o.profiles) + " silhouette profiles leave it)");
-    if (int(edges.size()) < o.profiles / 2)
-      throw Error("spheres: " + which + ": too few silhouette edge points (" + std::to_string(edges.size()) + " of " +
-                  std::to_string(o.profiles) + " profiles find an outline near where a sphere of radius " + num(R) +
-                  " mm would have it: is radius_mm right?)");
-    // The centre whose tangent rays the edges are: distance(centre, ray) = R, Gauss-Newton.
-    std::vector<char> use(edges.size(), 1);
-    auto solve = [&] {
-      for (int it = 0; it < 20; ++it) {
-        Eigen::MatrixXd J(edges.size(), 3);
-        Eigen::VectorXd r(edges.size());
-        for (size_t e = 0; e < edges.size(); ++e) {
-          const Vector3d w = s.centre - edges[e].origin;
-          const Vector3d perp = w - w.dot(edges[e].dir) * edges[e].dir;
-          const double dist = perp.norm();
-          r[Eigen::Index(e)] = use[e] ? dist - R : 0;
-          J.row(Eigen::Index(e)) = use[e] ? Eigen::RowVector3d((perp / std::max(dist, 1e-12)).transpose())
-                                          : Eigen::RowVector3d::Zero();
-        }
-        const Vector3d step = (J.transpose() * J + 1e-9 * Eigen::Matrix3d::Identity()).ldlt().solve(-J.transpose() * r);
-        s.centre += step;
-        if (step.norm() < 1e-7) break;
-      }
-    };
-    // Residuals in pixels (mm at the sphere's depth times the focal length over the depth); edge
-    // points beyond 3 robust sigmas (a tag's edge next to the sphere) are dropped and it is solved again.
-    auto residuals_px = [&] {
-      const double px_per_mm = 0.5 * (cam.fx + cam.fy) / (pose.R * s.centre + pose.t).z();
-      std::vector<double> res;
-      for (const Ray& e : edges) res.push_back(std::abs(distance_to_line(s.centre, e) - R) * px_per_mm);
-      return res;
-    };
-    solve();
-    std::vector<double> res = residuals_px();
-    for (int pass = 0; pass < 3; ++pass) {  // reject on the current fit's residuals, solve again
-      std::vector<double> kept;
-      for (size_t e = 0; e < edges.size(); ++e)
-        if (use[e]) kept.push_back(res[e]);
-      std::nth_element(kept.begin(), kept.begin() + long(kept.size() / 2), kept.end());
-      const double limit = std::max(3 * 1.4826 * kept[kept.size() / 2], 0.3);
-      for (size_t e = 0; e < edges.size(); ++e) use[e] = res[e] <= limit;
-      solve();
-      res = residuals_px();
-    }
-    double sq = 0;
-    int n = 0;
-    for (size_t e = 0; e < edges.size(); ++e)
-      if (use[e]) sq += res[e] * res[e], ++n;
-    fit.silhouette_rms_px = std::sqrt(sq / std::max(n, 1));
-    fit.edge_points = n;
-  }
-  if (fit.silhouette_rms_px > 1.5)
-    throw Error("spheres: " + which + "'s silhouette fits no sphere of radius " + num(R) + " mm (residual " +
-                num(fit.silhouette_rms_px) + " px): is something else dark beside it?");
-  // A sphere lies on the board or near it (a given centre: near that): a silhouette whose sphere of
-  // this radius would sink into the board, or float well above it, says another radius. (The
-  // silhouette fixes the sphere's angular size: a smaller radius brings it nearer the camera.)
-  if (s.centre.z() < R - std::max(1.0, 0.1 * R))
-    throw Error("spheres: " + which + " with radius " + num(R) + " mm would sink " + num(R - s.centre.z()) +
-                " mm into the board: the silhouette says another radius (check radius_mm)");
-  if (!given && s.centre.z() > 1.5 * R)
-    throw Error("spheres: " + which + " with radius " + num(R) + " mm would float " + num(s.centre.z() - R) +
-                " mm above the board: the silhouette says another radius (check radius_mm; a sphere on a stand "
-                "needs its centre given)");
-  if (given && (s.centre - start.centre).norm() > 0.5 * R)
-    throw Error("spheres: " + which + " with radius " + num(R) + " mm is " + num((s.centre - start.centre).norm()) +
-                " mm from its given centre: the silhouette says another radius, or another centre");
-  fit.sphere = s;
-  return fit;
-}
-
-}  // namespace
 
 double disc_contrast(const Image& image, const CameraModel& cam, const CameraPose& pose, const Sphere& s) {
   const auto d = disc_of(cam, pose, s);
@@ -329,12 +329,15 @@ double disc_contrast(const Image& image, const CameraModel& cam, const CameraPos
   // 90th percentiles: the board's white around the sphere (however dim the light, and wherever
   // tags' ink or shadows cover much of the ring), and in the disc, the sphere's reflection of the
   // room (a few pixels of highlight stay below it) or, where it was taken away, the board's white.
-  auto p90 = [](std::vector<float>& v) {
-    std::nth_element(v.begin(), v.begin() + long(v.size() * 9 / 10), v.end());
-    return double(v[v.size() * 9 / 10]);
-  };
-  const double ring_level = p90(ring);
-  return ring_level > 0 ? p90(disc) / ring_level : NAN;
+  const double ring_level = quantile(ring, 0.9);
+  return ring_level > 0 ? quantile(disc, 0.9) / ring_level : NAN;
+}
+
+double lit_level(const Image& im) {
+  std::vector<float> v;
+  for (int y = 0; y < im.height; y += 4)
+    for (int x = 0; x < im.width; x += 4) v.push_back(lum(im, x, y));
+  return v.empty() ? 0 : quantile(v, 0.9);
 }
 
 Highlight find_highlight(const Image& photo, const CameraModel& cam, const CameraPose& pose, const Sphere& s,
@@ -364,8 +367,7 @@ Highlight find_highlight(const Image& photo, const CameraModel& cam, const Camer
       inside.push_back(v);
       peak = std::max(peak, v);
     }
-  std::nth_element(inside.begin(), inside.begin() + long(inside.size() / 2), inside.end());
-  const float median = inside[inside.size() / 2];
+  const float median = quantile(inside, 0.5);
   if (!(peak >= o.min_contrast * std::max(median, 1e-6f))) {
     h.note = "no highlight (the brightest pixel is " + num(peak / std::max(median, 1e-6f), "%.1f") +
              " x the sphere's median, below " + num(o.min_contrast, "%.0f") + ")";

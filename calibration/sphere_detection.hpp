@@ -70,6 +70,10 @@ std::vector<SphereFit> find_spheres(const Image& median, const CameraModel& came
 // disc or the ring leaves the image.
 double disc_contrast(const Image& image, const CameraModel& camera, const CameraPose& pose, const Sphere& sphere);
 
+// The 90th percentile of a photo's luminance (every 4th pixel of every 4th row): the lit board's
+// level, where the median might be the background around it. A dark frame's is its black level.
+double lit_level(const Image& photo);
+
 // The highlight of one sphere in one photo.
 Highlight find_highlight(const Image& photo, const CameraModel& camera, const CameraPose& pose, const Sphere& sphere,
                          const HighlightOptions& options = {});
