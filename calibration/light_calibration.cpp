@@ -38,19 +38,20 @@ LightCalibration calibrate_lights(const std::vector<LightPhoto>& photos, const B
                   std::to_string(camera.width) + "x" + std::to_string(camera.height));
     return im;
   };
-  std::vector<Image> sampled;
+  // The photos read for the median are kept for their own turn below (a merged bracket is costly).
+  std::vector<std::optional<Image>> read(photos.size());
+  std::vector<const Image*> ptrs;
   const size_t n = std::min(photos.size(), size_t(o.spheres.median_photos));
   for (size_t k = 0; k < n; ++k) {
+    const size_t i = k * photos.size() / n;
     try {
-      sampled.push_back(load(photos[k * photos.size() / n]));
+      read[i] = load(photos[i]);
+      ptrs.push_back(&*read[i]);
     } catch (const std::exception&) {
     }
   }
-  if (sampled.empty()) throw Error("calibrate lights: none of the photos can be read (" + photos.front().path.string() + ", ...)");
-  std::vector<const Image*> ptrs;
-  for (const Image& im : sampled) ptrs.push_back(&im);
+  if (ptrs.empty()) throw Error("calibrate lights: none of the photos can be read (" + photos.front().path.string() + ", ...)");
   const Image median = median_luminance(ptrs, o.spheres.median_photos);
-  sampled.clear();
   // The board's pose, measured as rectify measures it.
   rectify::RectifyOptions ro;
   rectify::Rectifier rectifier(board, camera, {board.sample, 1.0}, ro);
@@ -80,7 +81,8 @@ LightCalibration calibrate_lights(const std::vector<LightPhoto>& photos, const B
     led.photo = p.name;
     Image photo;
     try {
-      photo = load(p);
+      photo = read[i] ? std::move(*read[i]) : load(p);
+      read[i].reset();
     } catch (const std::exception& e) {
       led.notes.push_back(std::string("cannot read the photo: ") + e.what());
       return;
