@@ -11,6 +11,38 @@ namespace btfkit::sim {
 
 using Eigen::Vector3d;
 using Eigen::Vector3f;
+
+namespace {
+
+// Adds `value` (per channel) spread by a Gaussian of sigma `sigma_px` centred at (u, v), pixel
+// coordinates with pixel centres at integers, integrated over each pixel's box; the weights of the
+// window (3 sigma + 1 px) are normalised, and pixels beyond the edges are clamped onto them, as
+// gaussian_blur does.
+void add_gaussian_spot(Image& img, double u, double v, double sigma_px, const Vector3f& value) {
+  const int r = int(std::ceil(3 * sigma_px)) + 1, n = 2 * r + 1;
+  const int x0 = int(std::lround(u)), y0 = int(std::lround(v));
+  const double k = 1 / (std::sqrt(2.0) * sigma_px);
+  std::vector<double> wx(size_t(n) * 2);
+  double* wy = wx.data() + n;
+  double sx = 0, sy = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = x0 - r + i, y = y0 - r + i;
+    sx += wx[size_t(i)] = std::erf((x + 0.5 - u) * k) - std::erf((x - 0.5 - u) * k);
+    sy += wy[i] = std::erf((y + 0.5 - v) * k) - std::erf((y - 0.5 - v) * k);
+  }
+  for (int j = 0; j < n; ++j) {
+    const int y = std::clamp(y0 - r + j, 0, img.height - 1);
+    for (int i = 0; i < n; ++i) {
+      const int x = std::clamp(x0 - r + i, 0, img.width - 1);
+      const float w = float(wx[size_t(i)] * wy[j] / (sx * sy));
+      float* p = &img.pixels[3 * (size_t(y) * size_t(img.width) + size_t(x))];
+      for (int c = 0; c < 3; ++c) p[c] += w * value[c];
+    }
+  }
+}
+
+}  // namespace
+
 constexpr float kInvPi = float(1.0 / 3.14159265358979323846);
 
 double Vignetting::at(const Vector3d& ray) const {
@@ -52,8 +84,8 @@ SampleSet::SampleSet(const Scene* scene, const Vector3d& eye, int width, int hei
           // axis-aligned edge's coverage to 1/s and bias its position by up to 1/(2s) px.
           const std::uint64_t key = hash_combine(hash_combine(std::uint64_t(x), std::uint64_t(y)),
                                                  std::uint64_t(b * s + a));
-          const Vector3d d = ray(x, y, (a + uniform01(key)) / s - 0.5,
-                                 (b + uniform01(key ^ 0x632BE59BD9B4E019ull)) / s - 0.5);
+          const double sx = (a + uniform01(key)) / s - 0.5, sy = (b + uniform01(key ^ 0x632BE59BD9B4E019ull)) / s - 0.5;
+          const Vector3d d = ray(x, y, sx, sy);
           const float vig = float(vignetting.at(d));
           if (!scene) {  // the white plane: albedo 1 at z = 0, no specular lobe
             if (d.z() >= 0 || eye.z() <= 0) continue;
@@ -72,7 +104,8 @@ SampleSet::SampleSet(const Scene* scene, const Vector3d& eye, int width, int hei
           if (mirrors)  // spheres lie above the sheet: a ray meets one before the sheet
             if (const auto h = nearest_sphere(mirrors->spheres, eye, d)) {
               mirror_rows[yy].push_back({h->point.cast<float>(), reflect(d.normalized(), h->normal).cast<float>(),
-                                         float(mirrors->reflectance) * vig, std::uint32_t(yy * size_t(width) + x)});
+                                         float(mirrors->reflectance) * vig, std::uint32_t(yy * size_t(width) + x),
+                                         float(sx), float(sy)});
               continue;
             }
           const auto hit = scene->trace(eye, d);
@@ -116,7 +149,7 @@ SampleSet::SampleSet(const Scene* scene, const Vector3d& eye, int width, int hei
   }
 }
 
-Image SampleSet::shade(const PointLight& light) const {
+Image SampleSet::shade(const PointLight& light, double blur_sigma_px) const {
   Image img(width_, height_, 3);
   const Vector3f L = light.position_mm.cast<float>();
   const float intensity = float(light.intensity);
@@ -157,21 +190,35 @@ Image SampleSet::shade(const PointLight& light) const {
     img.pixels[3 * k + 1] = sum.y();
     img.pixels[3 * k + 2] = sum.z();
   }
+  // Mirror sub-samples: the room's radiance goes into the pixel image with the rest; what an LED
+  // adds over it is spread from the sub-sample's own position after the blur (render.hpp).
+  struct LedHit {
+    double u, v;
+    Vector3f value;
+  };
+  std::vector<LedHit> hits;
   if (!mirrors_.empty()) {
     // The LED as an emitting sphere of radius r: radiant intensity I = radiance x pi r^2, so its
     // radiance is I / (pi r^2) (x colour and beam), bright enough to saturate as a real LED does.
     const double r2 = led_radius_mm_ * led_radius_mm_;
     const float led_radiance = float(light.intensity / (kPi * r2));
     const Eigen::Vector3d Ld = light.position_mm;
+    const Vector3f room = Vector3f::Constant(float(environment_));
     for (const MirrorSample& ms : mirrors_) {
+      float* px = &img.pixels[3 * size_t(ms.pixel)];
+      for (int c = 0; c < 3; ++c) px[c] += ms.weight * room[c] * norm;
       const Eigen::Vector3d oc = Ld - ms.origin.cast<double>(), dir = ms.dir.cast<double>();
       const double t = oc.dot(dir);
-      Vector3f radiance = Vector3f::Constant(float(environment_));
-      if (t > 0 && (oc - t * dir).squaredNorm() <= r2)
-        radiance = light.rgb * (led_radiance * beam(oc.normalized().cast<float>()));
-      for (int c = 0; c < 3; ++c) img.pixels[3 * size_t(ms.pixel) + size_t(c)] += ms.weight * radiance[c] * norm;
+      if (t <= 0 || (oc - t * dir).squaredNorm() > r2) continue;
+      const Vector3f excess = (light.rgb * (led_radiance * beam(oc.normalized().cast<float>())) - room) * (ms.weight * norm);
+      if (blur_sigma_px > 0)
+        hits.push_back({double(ms.pixel % std::uint32_t(width_)) + ms.sx, double(ms.pixel / std::uint32_t(width_)) + ms.sy, excess});
+      else
+        for (int c = 0; c < 3; ++c) px[c] += excess[c];
     }
   }
+  gaussian_blur(img, blur_sigma_px);
+  for (const LedHit& h : hits) add_gaussian_spot(img, h.u, h.v, blur_sigma_px, h.value);
   return img;
 }
 

@@ -12,6 +12,13 @@
 //
 // A sub-sample that meets a mirror sphere (sim/mirror_spheres.hpp) keeps its reflected ray; under
 // a light it has the LED's radiance if that ray meets the LED's emitting sphere, else the room's.
+//
+// The lens blurs before the pixels integrate. For extended detail, blurring the pixel image
+// instead is the same to far below what anything measures; not for an LED's highlight on a sphere,
+// about a pixel across: its pixel image is locked to the grid (a highlight inside one pixel has
+// that pixel's centre for centroid), and a blur after cannot move it. So `shade` with a blur
+// spreads each sub-sample that sees the LED by the Gaussian integrated over each pixel's box, from
+// the sub-sample's own position, and blurs the rest of the image as a pixel image.
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -54,8 +61,9 @@ class SampleSet {
   static SampleSet white_plane(const Eigen::Vector3d& eye, int width, int height, int supersampling,
                                const RayFn& ray, int threads, const Vignetting& vignetting = {});
 
-  // Radiance image (RGB, linear) under one light.
-  Image shade(const PointLight& light) const;
+  // Radiance image (RGB, linear) under one light, blurred by a Gaussian lens blur of sigma
+  // `blur_sigma_px` (0: sharp; edges clamp).
+  Image shade(const PointLight& light, double blur_sigma_px = 0) const;
   int width() const { return width_; }
   int height() const { return height_; }
 
@@ -70,6 +78,7 @@ class SampleSet {
     Eigen::Vector3f origin, dir;  // the reflected ray: from the sphere's surface, unit
     float weight;                 // reflectance x vignetting
     std::uint32_t pixel;
+    float sx, sy;                 // the sub-sample's offset from the pixel's centre, in pixels
   };
   struct Pixel {
     std::uint32_t first = 0, count = 0;  // material sub-samples

@@ -31,8 +31,8 @@ void SimCamera::set_model(CameraModel model) {
 
 Image SimCamera::capture(const std::optional<PointLight>& light, std::uint64_t seed) const {
   if (!view_) throw Error("simulated camera: capture before set_pose");
-  Image radiance = light ? view_->shade(*light) : Image(model_.width, model_.height, 3);
-  gaussian_blur(radiance, blur_sigma_px_);
+  // No light: black, which a blur leaves black.
+  Image radiance = light ? view_->shade(*light, blur_sigma_px_) : Image(model_.width, model_.height, 3);
   // Full scale in radiance: where the sensor clips (the black level takes part of the range).
   if (light && bloom_fraction_ > 0)
     add_bloom(radiance, (1 - sensor_.black_level) / sensor_.value_per_radiance(), bloom_sigma_px_, bloom_fraction_);

@@ -31,12 +31,8 @@ struct Errors {
   double worst_sphere = 0, worst_highlight_px = 0;
   std::vector<double> pos, dir, nominal;
   std::vector<bool> poorly_placed;  // flagged: position_sigma_mm beyond the options' bound
-  double worst_well_placed() const {
-    double w = 0;
-    for (size_t i = 0; i < pos.size(); ++i)
-      if (!poorly_placed[i]) w = std::max(w, pos[i]);
-    return w;
-  }
+  std::vector<double> sigma;        // position_sigma_mm
+  std::vector<int> led;
 };
 
 // Calibrates the session and compares with its truth.
@@ -72,6 +68,8 @@ Errors calibrate_and_compare(const fs::path& session, calibration::LightCalibrat
     e.dir.push_back(test::angle_deg(l.direction, t));
     e.nominal.push_back((in.nominal.at(l.led) - t).norm());
     e.poorly_placed.push_back(l.position_sigma_mm > o.max_position_sigma_mm);
+    e.sigma.push_back(l.position_sigma_mm);
+    e.led.push_back(l.led);
     const auto frame = std::find_if(s.frames.begin(), s.frames.end(), [&](const FrameRecord& f) { return f.light == l.led; });
     REQUIRE(frame != s.frames.end());
     const FrameTruth& ft = truth.frame(frame->frame);
@@ -106,21 +104,21 @@ TEST_CASE("light calibration on simulated sphere captures: spheres, LED directio
                 e == &two ? "two" : "three", e->worst_sphere, e->worst_highlight_px,
                 *std::max_element(e->dir.begin(), e->dir.end()), median(e->dir), median(e->pos),
                 *std::max_element(e->pos.begin(), e->pos.end()), median(e->nominal));
-    // The issue's bounds are 0.2 mm and 0.5 degrees; these are 2-3 times what is measured, so that a
-    // regression shows.
+    for (size_t i = 0; i < e->pos.size(); ++i)
+      if (e->poorly_placed[i]) std::printf("  flagged as poorly placed: LED %d, +-%.1f mm, %.2f mm off\n", e->led[i], e->sigma[i], e->pos[i]);
+    // The issue's bounds are 0.2 mm, 0.5 degrees and 3 mm; these are 2-3 times what is measured
+    // (0.022 mm, 0.054 px, 0.054 degrees, median 0.38 mm), so that a regression shows.
     CHECK(e->worst_sphere < 0.05);
-    CHECK(e->worst_highlight_px < 0.15);
-    CHECK(*std::max_element(e->dir.begin(), e->dir.end()) < 0.2);
-    CHECK(median(e->pos) < median(e->nominal));  // the calibration finds where the LEDs really are
+    CHECK(e->worst_highlight_px < 0.12);
+    CHECK(*std::max_element(e->dir.begin(), e->dir.end()) < 0.15);
+    CHECK(median(e->pos) < 1);
+    CHECK(median(e->pos) < median(e->nominal) / 3);  // the calibration finds where the LEDs really are
+    CHECK(*std::max_element(e->pos.begin(), e->pos.end()) < 3);
   }
-  // Three spheres: every LED within 3 mm. Two: those whose position is well determined; the LEDs in
-  // line with the two spheres are flagged as poorly placed instead (docs/calibration.md).
-  CHECK(*std::max_element(three.pos.begin(), three.pos.end()) < 3);
+  // Three spheres fix every LED well; with two, those in line with the spheres are flagged as less
+  // certain (docs/calibration.md), and still within 3 mm (1.77 mm measured).
   CHECK(std::none_of(three.poorly_placed.begin(), three.poorly_placed.end(), [](bool b) { return b; }));
-  CHECK(median(two.pos) < 2);
-  CHECK(two.worst_well_placed() < 3);
-  for (size_t i = 0; i < two.pos.size(); ++i)
-    if (two.pos[i] > 3) CHECK(two.poorly_placed[i]);
+  CHECK(std::any_of(two.poorly_placed.begin(), two.poorly_placed.end(), [](bool b) { return b; }));
 
   // lights.json as a rig file reads it: the measured positions in LED order.
   write_json_file(dir.path / "lights.json", calibration::lights_json(cal, 12.7));

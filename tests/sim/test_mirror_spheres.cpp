@@ -1,8 +1,11 @@
 // Mirror spheres and LED position jitter (light calibration's photos): the reflection law at the
 // truth's highlight point, the rendered highlight where the truth puts it, the silhouette against
 // the analytic cone, true vs nominal LED positions, and nothing changed without spheres.
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <map>
+#include <vector>
 
 #include <catch2/catch.hpp>
 #include <Eigen/Geometry>
@@ -47,6 +50,47 @@ std::map<long, std::string> checksums(const std::filesystem::path& dir) {
   return m;
 }
 
+// Captures `c` and measures each highlight: the centroid of the green values above 1 % of the peak
+// within its sphere's disc (the centre's projection, ~ its radius in pixels), which must be below
+// full scale. Returns each one's distance from the truth's highlight pixel, in pixels.
+std::vector<double> highlight_errors_px(const SimConfig& c, const std::filesystem::path& dir) {
+  run_sim_capture(c, dir, {.enabled = false});
+  const Session s = read_session(dir);
+  const GroundTruth truth = read_ground_truth(dir);
+  const double r_px = c.spheres->radius_mm * truth.header.camera.fx / 430;
+  std::vector<double> errors;
+  for (const FrameRecord& f : s.frames) {
+    const FrameTruth& t = truth.frame(f.frame);
+    REQUIRE(t.highlights_px.size() == 2);
+    REQUIRE(t.sphere_centres_px.size() == 2);
+    const Image photo = load_image(s.dir / f.file);
+    for (size_t k = 0; k < 2; ++k) {
+      REQUIRE(t.sphere_centres_px[k]);
+      REQUIRE(t.highlights_px[k]);
+      const Vector2d c0 = *t.sphere_centres_px[k];
+      auto in_disc = [&](int x, int y) { return (Vector2d(x, y) - c0).norm() < r_px; };
+      float peak = 0;
+      for (int y = 0; y < photo.height; ++y)
+        for (int x = 0; x < photo.width; ++x)
+          if (in_disc(x, y)) peak = std::max(peak, photo.at(x, y, 1));
+      REQUIRE(peak > 0.1f);
+      REQUIRE(peak < 0.999f);
+      double sw = 0;
+      Vector2d sp(0, 0);
+      for (int y = 0; y < photo.height; ++y)
+        for (int x = 0; x < photo.width; ++x)
+          if (in_disc(x, y) && photo.at(x, y, 1) > 0.01 * peak) {
+            sw += photo.at(x, y, 1);
+            sp += photo.at(x, y, 1) * Vector2d(x, y);
+          }
+      errors.push_back((sp / sw - *t.highlights_px[k]).norm());
+      UNSCOPED_INFO("frame " << f.frame << " sphere " << k << ": centroid " << (sp / sw).transpose() << ", truth "
+                             << t.highlights_px[k]->transpose());
+    }
+  }
+  return errors;
+}
+
 }  // namespace
 
 TEST_CASE("mirror spheres: the highlight point obeys the reflection law", "[sim][spheres]") {
@@ -77,44 +121,26 @@ TEST_CASE("mirror spheres: the rendered highlight lies where the truth puts it",
   c.spheres->led_radius_mm = 20;  // a highlight of ~1.5 px, resolved by 8 x 8 sub-samples
   c.spheres->environment = 0;
   c.sensor.exposure_us = 200;     // the highlight below full scale: its centroid is unclipped
-  run_sim_capture(c, dir / "s", {.enabled = false});
-  const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
-  const double R = c.spheres->radius_mm;
-  int measured = 0;
-  for (const FrameRecord& f : s.frames) {
-    const FrameTruth& t = truth.frame(f.frame);
-    REQUIRE(t.highlights_px.size() == 2);
-    REQUIRE(t.sphere_centres_px.size() == 2);
-    const Image photo = load_image(s.dir / f.file);
-    for (int k = 0; k < 2; ++k) {
-      REQUIRE(t.sphere_centres_px[size_t(k)]);
-      REQUIRE(t.highlights_px[size_t(k)]);
-      // Search the sphere's disc only (its centre's projection and ~ its radius in pixels).
-      const Vector2d c0 = *t.sphere_centres_px[size_t(k)];
-      const double r_px = R * truth.header.camera.fx / 430;
-      float peak = 0;
-      for (int y = 0; y < photo.height; ++y)
-        for (int x = 0; x < photo.width; ++x)
-          if ((Vector2d(x, y) - c0).norm() < r_px) peak = std::max(peak, photo.at(x, y, 1));
-      REQUIRE(peak > 0.1f);
-      REQUIRE(peak < 0.999f);
-      double sw = 0;
-      Vector2d sp(0, 0);
-      for (int y = 0; y < photo.height; ++y)
-        for (int x = 0; x < photo.width; ++x)
-          if ((Vector2d(x, y) - c0).norm() < r_px && photo.at(x, y, 1) > 0.05 * peak) {
-            sw += photo.at(x, y, 1);
-            sp += photo.at(x, y, 1) * Vector2d(x, y);
-          }
-      const Vector2d centroid = sp / sw;
-      INFO("frame " << f.frame << " sphere " << k << ": centroid " << centroid.transpose() << ", truth "
-                    << t.highlights_px[size_t(k)]->transpose());
-      CHECK((centroid - *t.highlights_px[size_t(k)]).norm() < 0.15);  // ~0.03 px measured
-      ++measured;
-    }
-  }
-  CHECK(measured == 10);
+  const std::vector<double> e = highlight_errors_px(c, dir / "s");
+  CHECK(e.size() == 10);
+  for (double d : e) CHECK(d < 0.15);  // ~0.03 px measured
+}
+
+TEST_CASE("mirror spheres: a blurred highlight of a pixel or less is not locked to the pixel grid", "[sim][spheres]") {
+  // A lens blurs before the pixels integrate: a highlight smaller than a pixel, blurred, has its
+  // centroid where the reflection puts it, not at the centre of the pixel it falls in.
+  test::TempDir dir("spheres-locking");
+  SimConfig c = sphere_config();
+  c.camera.supersampling = 8;
+  c.camera.blur_sigma_px = 0.5;
+  c.spheres->environment = 0;
+  c.sensor.exposure_us = 40;  // below full scale: the centroid is unclipped
+  const std::vector<double> e = highlight_errors_px(c, dir / "s");
+  CHECK(e.size() == 10);
+  // Measured: within 0.060 px, the jittered sub-samples' noise (0.025 px at 16 x 16); blurred
+  // after the pixels integrate, within 0.29 px at 8 x 8 and at 16 x 16 alike.
+  for (double d : e) CHECK(d < 0.1);
+  WARN("highlight centroids within " << *std::max_element(e.begin(), e.end()) << " px of the truth");
 }
 
 TEST_CASE("mirror spheres: the silhouette is the sphere's tangent cone", "[sim][spheres]") {
