@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <optional>
 #include <vector>
 
@@ -73,12 +74,16 @@ int bytes_per_pixel(Kind kind) {
   }
 }
 
-float decode(float encoded, Transfer transfer) {
-  return transfer == Transfer::SRGB ? srgb_to_linear(encoded) : encoded;
+float decode(float encoded, const TransferCurve& transfer) {
+  switch (transfer.kind) {
+    case Transfer::SRGB: return srgb_to_linear(encoded);
+    case Transfer::Gamma: return float(std::pow(double(encoded), transfer.gamma));
+    default: return encoded;
+  }
 }
 
 // A lookup table from integer codes to linear values (codes above full scale saturate).
-std::vector<float> code_table(int max_code, int table_size, Transfer transfer) {
+std::vector<float> code_table(int max_code, int table_size, const TransferCurve& transfer) {
   std::vector<float> table(static_cast<size_t>(table_size));
   for (int code = 0; code < table_size; ++code)
     table[size_t(code)] = decode(float(std::min(code, max_code)) / float(max_code), transfer);
@@ -87,7 +92,7 @@ std::vector<float> code_table(int max_code, int table_size, Transfer transfer) {
 
 // One sample plane (mono or Bayer raw) as linear float.
 Image sample_plane(std::span<const std::uint8_t> bytes, const PixelLayout& layout, size_t stride,
-                   bool sixteen_bit, int max_code, Transfer transfer) {
+                   bool sixteen_bit, int max_code, const TransferCurve& transfer) {
   const std::vector<float> table = code_table(max_code, sixteen_bit ? 65536 : 256, transfer);
   Image plane(layout.width, layout.height, 1);
   for (int y = 0; y < layout.height; ++y) {
@@ -137,7 +142,7 @@ std::array<float, 3> bt601_limited_to_rgb(int y, int cb, int cr) {
 }
 
 Image convert_yuv422(std::span<const std::uint8_t> bytes, const PixelLayout& layout, size_t stride,
-                     int y_offset, Transfer transfer) {
+                     int y_offset, const TransferCurve& transfer) {
   if (layout.width % 2 != 0)
     throw Error("pixel format '" + fourcc_to_string(layout.fourcc) + "' needs an even width, got " +
                 std::to_string(layout.width));
@@ -159,7 +164,7 @@ Image convert_yuv422(std::span<const std::uint8_t> bytes, const PixelLayout& lay
 }
 
 Image convert_rgb24(std::span<const std::uint8_t> bytes, const PixelLayout& layout, size_t stride,
-                    bool bgr, Transfer transfer) {
+                    bool bgr, const TransferCurve& transfer) {
   const std::vector<float> table = code_table(255, 256, transfer);
   Image image(layout.width, layout.height, 3);
   for (int y = 0; y < layout.height; ++y) {
@@ -198,7 +203,7 @@ Image convert_frame(std::span<const std::uint8_t> bytes, const PixelLayout& layo
                     const PixelConversionOptions& options) {
   const FormatTraits traits = require_traits(layout.fourcc);
   const std::string name = fourcc_to_string(layout.fourcc);
-  const Transfer transfer = options.transfer == Transfer::Auto ? traits.transfer : options.transfer;
+  const TransferCurve transfer = options.transfer.kind == Transfer::Auto ? TransferCurve(traits.transfer) : options.transfer;
   if (layout.width <= 0 || layout.height <= 0)
     throw Error("pixel format '" + name + "': no pixels (" + std::to_string(layout.width) + " x " +
                 std::to_string(layout.height) + ")");

@@ -30,8 +30,8 @@
 namespace btfkit::acquisition {
 
 struct PixelConversionOptions {
-  // Auto: the curve in the table above. Linear or SRGB override it for every format.
-  Transfer transfer = Transfer::Auto;
+  // Auto: the curve in the table above. Linear, SRGB or a gamma override it for every format.
+  TransferCurve transfer = Transfer::Auto;
 };
 
 // Where the pixels are in a mapped buffer (from VIDIOC_G_FMT / S_FMT).

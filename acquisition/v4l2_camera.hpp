@@ -42,7 +42,7 @@ struct V4l2CameraOptions {
   // the control's range; 0 takes the control's default value as 1x. This assumes a control linear
   // in gain; check your sensor (`btfkit devices` lists the control's range and default).
   double gain_control_at_unity = 0;
-  Transfer transfer = Transfer::Auto;  // pixel decoding; Auto: per format (pixel_formats.hpp)
+  TransferCurve transfer = Transfer::Auto;  // pixel decoding; Auto: per format (pixel_formats.hpp)
 };
 
 // The rig file's "v4l2" object: the fields above by name, plus "transfer": "auto" | "srgb" |

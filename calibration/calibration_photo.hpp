@@ -19,6 +19,7 @@ struct CalibrationPhoto {
   int width = 0, height = 0;
   std::vector<CornerObservation> corners;
   std::string problem;  // why the photo gives no corners (unreadable, board not found); else empty
+  std::string decoded;  // how it was decoded (core/image.hpp describe_decoding); empty: not read
   bool usable() const { return problem.empty() && corners.size() >= 8; }
 };
 

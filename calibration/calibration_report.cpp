@@ -37,7 +37,7 @@ json calibration_report_json(const CameraCalibration& c, const CameraCalibration
   json photos = json::array();
   int used = 0;
   for (const auto& p : c.photos) {
-    json j = {{"name", p.name}, {"used", p.used}, {"note", p.note}, {"corners", p.corners}};
+    json j = {{"name", p.name}, {"used", p.used}, {"note", p.note}, {"corners", p.corners}, {"decoded", p.decoded}};
     if (p.used) {
       ++used;
       j["rms_px"] = p.rms_px;

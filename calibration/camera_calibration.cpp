@@ -110,6 +110,7 @@ CameraCalibration calibrate_camera(const std::vector<CalibrationPhoto>& photos, 
     const CalibrationPhoto& p = photos[i];
     PhotoReport r;
     r.name = p.name;
+    r.decoded = p.decoded;
     r.corners = int(p.corners.size());
     if (!p.usable()) {
       r.note = p.problem.empty() ? "too few corners" : p.problem;

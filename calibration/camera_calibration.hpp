@@ -48,6 +48,7 @@ struct PhotoReport {
   std::string name;
   bool used = false;
   std::string note;      // why not used (no board, dropped), or "does not fit" for an outlier photo
+  std::string decoded;   // how the photo was decoded (CalibrationPhoto::decoded)
   int corners = 0;
   double rms_px = 0, worst_px = 0;
   int worst_id = -1;     // tag id / corner index of the worst residual

@@ -27,6 +27,7 @@ std::vector<CalibrationPhoto> detect_calibration_corners(const std::vector<std::
       const Image photo = load_image(photos[i], options.load);
       p.width = photo.width;
       p.height = photo.height;
+      p.decoded = describe_decoding(photo.meta);
       const CameraModel* cam = camera && camera->width == photo.width && camera->height == photo.height ? camera : nullptr;
       if (board.is_chessboard()) {
         const bool known = previous && !(*previous)[i].corners.empty();

@@ -11,7 +11,7 @@
 namespace btfkit::cli {
 
 struct BtfInputOptions {
-  Transfer transfer = Transfer::Auto;  // Bonn images: sRGB for 8-bit files (their JPEGs are)
+  TransferCurve transfer = Transfer::Auto;  // Bonn images: sRGB for 8-bit files (their JPEGs are)
   int threads = 0;
   // Rectified sets: each view's direction from the measured poses (the mean over its images) or
   // the session's nominal one (rectify/view_directions.hpp). Bonn data has only its file names'.

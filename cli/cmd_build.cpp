@@ -11,6 +11,7 @@
 
 #include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
+#include "cli/transfer_option.hpp"
 #include "cli/format.hpp"
 #include "core/error.hpp"
 #include "core/json_io.hpp"
@@ -70,8 +71,7 @@ Command add_build_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   sub->add_flag("--truncate-texels", o->truncate_texels, "With --target-error: truncate the texel mode as well (the error budget shared by three modes)");
   sub->add_option("--method", o->method, "hosvd, sthosvd (default) or hooi")->check(CLI::IsMember({"hosvd", "sthosvd", "hooi"}));
-  sub->add_option("--transfer", o->transfer, "Bonn images' transfer curve: auto (sRGB for 8-bit), srgb, linear")
-      ->check(CLI::IsMember({"auto", "srgb", "linear"}));
+  add_transfer_option(sub, o->transfer);
   sub->add_option("--directions", o->directions,
                   "Rectified sets: view directions measured (default; per view, the mean of its photos' measured "
                   "directions) or nominal (the session's)")

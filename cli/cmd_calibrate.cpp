@@ -2,6 +2,7 @@
 // person needs to trust them (docs/calibration.md).
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -9,6 +10,7 @@
 #include "calibration/calibration_report.hpp"
 #include "calibration/camera_calibration.hpp"
 #include "cli/commands.hpp"
+#include "cli/transfer_option.hpp"
 #include "core/atomic_file.hpp"
 #include "core/board.hpp"
 #include "core/error.hpp"
@@ -28,6 +30,10 @@ void print_calibration(const CameraCalibration& c, const calibration::CameraCali
   std::printf("btfkit calibrate camera: %d of %zu photos used, %dx%d, %s lens, corners measured %s\n", used,
               c.photos.size(), c.camera.width, c.camera.height, calibration::lens_model_name(o.model),
               c.rounds == 2 ? "twice (again through the calibrated lens)" : "once");
+  std::map<std::string, int> decodings;
+  for (const auto& p : c.photos)
+    if (!p.decoded.empty()) ++decodings[p.decoded];
+  for (const auto& [how, n] : decodings) std::printf("  decoded         %d as %s\n", n, how.c_str());
   std::printf("  reprojection    RMS %.4f px (scatter %.4f px per coordinate)%s\n", c.bundle.rms_px, c.bundle.sigma0_px,
               c.bundle.converged ? "" : "; the solver did NOT converge");
   const auto& cv_cam = c.opencv.camera;
@@ -102,8 +108,7 @@ Command add_calibrate_command(CLI::App& app) {
   cam->add_flag("--fix-aspect", o->c.fix_aspect, "Square pixels: fx = fy");
   cam->add_flag("--fix-principal-point", o->c.fix_principal_point, "Principal point fixed at the image centre");
   cam->add_option("--drop", o->drop, "Photos to leave out: names or 0-based indices, comma-separated");
-  cam->add_option("--transfer", o->transfer, "How the photos encode light: auto (the file's word), srgb, linear")
-      ->check(CLI::IsMember({"auto", "srgb", "linear"}));
+  add_transfer_option(cam, o->transfer);
   cam->add_option("--huber", o->c.huber_px, "Robust loss scale in pixels (default 1)")->check(CLI::PositiveNumber);
   cam->add_option("--min-tilt", o->c.min_tilt_deg, "Refuse unless some photo is tilted this much, degrees (default 10)")
       ->check(CLI::Range(0.0, 59.0));

@@ -7,6 +7,7 @@
 
 #include "calibration/light_calibration.hpp"
 #include "cli/commands.hpp"
+#include "cli/transfer_option.hpp"
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/json_io.hpp"
@@ -87,8 +88,7 @@ std::function<int()> add_calibrate_lights(CLI::App& calibrate) {
   sub->add_option("--max-position-sigma", o->c.max_position_sigma_mm,
                   "Flag LEDs whose position is this uncertain (for 0.05 px of highlight error), mm (default 3)")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--transfer", o->transfer, "How photos encode light: auto, srgb, linear")
-      ->check(CLI::IsMember({"auto", "srgb", "linear"}));
+  add_transfer_option(sub, o->transfer);
   sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_flag("--json", o->json, "Print lights.json on stdout too");
   return [o] {
@@ -105,7 +105,7 @@ std::function<int()> add_calibrate_lights(CLI::App& calibrate) {
     std::map<int, Eigen::Vector3d> nominal;
     if (!o->board.empty()) board = load_board(o->board);
     if (!o->camera.empty()) camera = read_json_file_as<CameraModel>(o->camera);
-    const Transfer transfer = parse_transfer(o->transfer);
+    const TransferCurve transfer = parse_transfer(o->transfer);
     std::optional<Session> session;  // the photos of a session read it when prepared
     long brackets = 0;
     if (fs::exists(fs::path(o->images) / "session.json")) {

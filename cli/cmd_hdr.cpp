@@ -12,6 +12,7 @@
 
 #include "calibration/hdr_merge.hpp"
 #include "cli/commands.hpp"
+#include "cli/transfer_option.hpp"
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/image.hpp"
@@ -123,8 +124,7 @@ Command add_hdr_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   sub->add_option("--read-noise", o->read_noise_dn, "Read noise, DN at --bits (default: estimated)")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--transfer", o->transfer, "How the photos encode light: auto (the file's word), srgb, linear")
-      ->check(CLI::IsMember({"auto", "srgb", "linear"}));
+  add_transfer_option(sub, o->transfer);
   sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_option("--out", o->out, "Merged radiance to write (float EXR); NAME.samples.png beside it")->required();
   sub->add_flag("--json", o->json, "Print the summary as JSON on stdout");

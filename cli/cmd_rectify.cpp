@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
+#include "cli/transfer_option.hpp"
 #include "cli/format.hpp"
 #include "core/error.hpp"
 #include "calibration/session_rectification.hpp"
@@ -81,6 +82,10 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, const re
   std::printf("; %s", format_duration(s.seconds).c_str());
   if (done_now > 0) std::printf(", %.1f images/s", double(done_now) / s.seconds);
   std::printf("\n");
+  std::map<std::string, long> decodings;  // how the photos were decoded (records made before say so too)
+  for (const auto& r : s.records)
+    if (!r.decoded.empty()) ++decodings[r.decoded];
+  for (const auto& [how, n] : decodings) std::printf("  decoded         %ld as %s\n", n, how.c_str());
   if (!rms.empty()) {
     std::printf("  corner RMS      median %.4f px after refinement (DLT alone %.4f px), max %.4f px\n",
                 median(rms), median(rms_dlt), *std::max_element(rms.begin(), rms.end()));
@@ -172,6 +177,7 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out, double ma
     if (r.truth.is_object()) j["truth"] = r.truth;
     if (!r.sources.is_null()) j["sources"] = r.sources;
     if (!r.hdr.is_null()) j["hdr"] = r.hdr;
+    if (!r.transfer.empty()) j["transfer"] = r.transfer, j["decoded"] = r.decoded;
     images.push_back(j);
   }
   json spread = json::array();
@@ -192,7 +198,7 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out, double ma
 
 Command add_rectify_command(CLI::App& app) {
   struct Options {
-    std::string session, images, board, camera, out, format = "exr";
+    std::string session, images, board, camera, out, format = "exr", transfer = "auto";
     double texels_per_mm = 0, max_view_deviation = 2;
     int size = 0, threads = 0;
     bool force = false, json = false, quiet = false, no_refine = false, no_dark = false;
@@ -204,6 +210,9 @@ Command add_rectify_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("rectify", "Rectify photos onto the sample's texture frame (AprilTag board)");
   sub->add_option("SESSION_DIR", o->session, "Capture session to rectify (directions come from its records)");
   sub->add_option("--images", o->images, "Instead of a session: a folder of photos, or a pattern like 'dir/*.jpg'");
+  add_transfer_option(sub, o->transfer)->description(
+      "With --images, how the photos encode light: auto (what the file declares, else 8-bit sRGB and 16-bit linear; "
+      "docs/formats.md), srgb, linear, or gamma:G (linear = value^G). A session's frames say it themselves");
   sub->add_option("--board", o->board, "Board file (required with --images; a session has its own)")
       ->check(CLI::ExistingFile);
   sub->add_option("--camera", o->camera,
@@ -261,6 +270,9 @@ Command add_rectify_command(CLI::App& app) {
             if (o->session.empty() == o->images.empty())
               throw Error("rectify: give either a SESSION_DIR or --images (see btfkit rectify --help)");
             if (o->images.empty() == false && o->board.empty()) throw Error("rectify: --images needs --board");
+            const TransferCurve transfer = parse_transfer(o->transfer);
+            if (!o->session.empty() && transfer.kind != Transfer::Auto)
+              throw Error("rectify: --transfer is for --images; a session's frames record their own curve (session.json)");
             if (!o->radiometry.empty() && o->session.empty())
               throw Error("rectify: --radiometry needs a SESSION_DIR (the LEDs and exposures come from its records)");
             std::optional<CameraModel> shared;
@@ -293,6 +305,7 @@ Command add_rectify_command(CLI::App& app) {
               h.camera_source = shared ? "file" : "none";
               if (shared) h.options["camera_file"] = o->camera;
               job->inputs = rectify::inputs_from_images(o->images);
+              for (auto& in : job->inputs) in.load.transfer = transfer;
             }
             rectify::RectifiedSetHeader& header = job->header;
             const double tpm = o->size > 0 ? o->size / sample->width() : (o->texels_per_mm > 0 ? o->texels_per_mm : 4.0);

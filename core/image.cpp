@@ -10,12 +10,14 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <limits>
 #include <mutex>
 #include <string_view>
 #include <system_error>
 
 #include "core/error.hpp"
+#include "core/png_chunks.hpp"
 
 namespace btfkit {
 
@@ -49,42 +51,83 @@ std::string lowercase(std::string_view s) {
 
 // --- decoding ------------------------------------------------------------------------------------
 
-// What the file says about its transfer curve, if it says sRGB or linear in any common spelling
-// ("sRGB", "srgb_texture"; "Linear", "lin_srgb", "scene_linear").
-std::optional<Transfer> declared_transfer(const OIIO::ImageSpec& spec) {
+// What OpenImageIO says of a file's transfer curve, in any common spelling ("sRGB",
+// "srgb_texture"; "Linear", "lin_srgb", "scene_linear"; "Gamma1.8").
+std::optional<TransferCurve> declared_transfer(const OIIO::ImageSpec& spec) {
   const std::string cs = lowercase(spec.get_string_attribute("oiio:ColorSpace"));
   if (cs.starts_with("srgb")) return Transfer::SRGB;
   if (cs.starts_with("lin") || cs == "scene_linear") return Transfer::Linear;
+  if (cs.starts_with("gamma")) {
+    char* end = nullptr;
+    const double g = std::strtod(cs.c_str() + 5, &end);
+    if (end != cs.c_str() + 5 && *end == '\0' && g >= 0.2 && g <= 5)
+      return std::abs(g - 1) < 0.01 ? TransferCurve(Transfer::Linear) : TransferCurve::power(g);
+  }
   return std::nullopt;
 }
 
-Transfer decode_transfer(const OIIO::ImageSpec& spec, Transfer requested) {
-  if (requested != Transfer::Auto) return requested;
-  if (auto declared = declared_transfer(spec)) return *declared;
-  return spec.format.basetype == OIIO::TypeDesc::UINT8 ? Transfer::SRGB : Transfer::Linear;
+// What a PNG's own chunks say (PNG: sRGB and iCCP take precedence over gAMA).
+std::optional<TransferCurve> declared_transfer(const PngColourChunks& png) {
+  if (png.srgb || png.icc) return Transfer::SRGB;
+  if (png.gamma) {
+    const double g = 1 / *png.gamma;
+    if (std::abs(g - 1) < 0.01) return Transfer::Linear;
+    if (g >= 0.2 && g <= 5) return TransferCurve::power(g);
+  }
+  return std::nullopt;
 }
 
-// Lookup tables for 8- and 16-bit decoding: exact per code value, and built once (thread-safe
-// static initialisation) instead of one pow() per sample.
+struct Decoding {
+  TransferCurve curve;
+  TransferSource source;
+};
+
+// `png`: the chunks of a PNG file (OpenImageIO's word on a PNG is not taken; image.hpp).
+Decoding decode_transfer(const OIIO::ImageSpec& spec, const TransferCurve& requested,
+                         const std::optional<PngColourChunks>& png) {
+  if (spec.format.is_floating_point()) return {Transfer::Linear, TransferSource::Declared};
+  if (requested.kind != Transfer::Auto) return {requested, TransferSource::Asked};
+  if (const auto declared = png ? declared_transfer(*png) : declared_transfer(spec))
+    return {*declared, TransferSource::Declared};
+  return {spec.format.basetype == OIIO::TypeDesc::UINT8 ? Transfer::SRGB : Transfer::Linear, TransferSource::ByDepth};
+}
+
+float decode_value(float v, const TransferCurve& curve) {
+  switch (curve.kind) {
+    case Transfer::SRGB: return srgb_to_linear(v);
+    case Transfer::Gamma: return float(std::pow(double(v), curve.gamma));
+    default: return v;
+  }
+}
+
+// 8- and 16-bit decoding: one exact value per code (a table, instead of one pow() per sample);
+// the sRGB tables are built once (thread-safe static initialisation).
+template <int Bits>
+std::vector<float> decode_table(const TransferCurve& curve) {
+  constexpr int max_code = (1 << Bits) - 1;
+  std::vector<float> t(size_t(max_code) + 1);
+  for (int code = 0; code <= max_code; ++code) t[size_t(code)] = decode_value(float(code) / float(max_code), curve);
+  return t;
+}
+
 template <int Bits>
 const std::vector<float>& srgb_decode_table() {
-  static const std::vector<float> table = [] {
-    constexpr int max_code = (1 << Bits) - 1;
-    std::vector<float> t(size_t(max_code) + 1);
-    for (int code = 0; code <= max_code; ++code) t[size_t(code)] = srgb_to_linear(float(code) / float(max_code));
-    return t;
-  }();
+  static const std::vector<float> table = decode_table<Bits>(Transfer::SRGB);
   return table;
 }
 
 template <typename Code>
-void decode_integer(const std::vector<Code>& codes, Image& image, Transfer transfer, int alpha) {
+void decode_integer(const std::vector<Code>& codes, Image& image, const TransferCurve& curve, int alpha) {
+  constexpr int bits = 8 * int(sizeof(Code));
   constexpr float max_code = float(std::numeric_limits<Code>::max());
-  const float* srgb = transfer == Transfer::SRGB ? srgb_decode_table<8 * int(sizeof(Code))>().data() : nullptr;
+  std::vector<float> own;
+  const float* table = nullptr;
+  if (curve.kind == Transfer::SRGB) table = srgb_decode_table<bits>().data();
+  if (curve.kind == Transfer::Gamma) table = (own = decode_table<bits>(curve)).data();
   const int channels = image.channels;
   for (size_t i = 0; i < codes.size(); ++i) {
     const bool colour = int(i % size_t(channels)) != alpha;  // alpha is never transfer-encoded
-    image.pixels[i] = (srgb && colour) ? srgb[codes[i]] : float(codes[i]) / max_code;
+    image.pixels[i] = (table && colour) ? table[codes[i]] : float(codes[i]) / max_code;
   }
 }
 
@@ -193,11 +236,48 @@ void remove_quietly(const std::filesystem::path& path) {
 
 // --- transfer functions --------------------------------------------------------------------------
 
-Transfer parse_transfer(const std::string& name) {
+TransferCurve TransferCurve::power(double gamma) {
+  if (!(gamma >= 0.2 && gamma <= 5))
+    throw Error("transfer curve gamma:" + std::to_string(gamma) + " is outside 0.2..5");
+  TransferCurve c(Transfer::Gamma);
+  c.gamma = gamma;
+  return c;
+}
+
+std::string TransferCurve::name() const {
+  switch (kind) {
+    case Transfer::Auto: return "auto";
+    case Transfer::Linear: return "linear";
+    case Transfer::SRGB: return "srgb";
+    case Transfer::Gamma: break;
+  }
+  std::array<char, 32> text{};
+  std::snprintf(text.data(), text.size(), "gamma:%g", gamma);
+  return text.data();
+}
+
+TransferCurve parse_transfer(const std::string& name) {
   if (name == "auto") return Transfer::Auto;
   if (name == "srgb") return Transfer::SRGB;
   if (name == "linear") return Transfer::Linear;
-  throw Error("unknown transfer curve '" + name + "' (auto, srgb or linear)");
+  if (name.starts_with("gamma:")) {
+    const std::string value = name.substr(6);
+    char* end = nullptr;
+    const double g = std::strtod(value.c_str(), &end);
+    if (!value.empty() && *end == '\0') return TransferCurve::power(g);
+  }
+  throw Error("unknown transfer curve '" + name + "' (auto, srgb, linear or gamma:G, e.g. gamma:1.8)");
+}
+
+std::string describe_decoding(const ImageMetadata& meta) {
+  const TransferCurve& c = meta.decoded_with;
+  std::string curve = c.kind == Transfer::SRGB ? "sRGB" : c.kind == Transfer::Gamma ? "gamma " + c.name().substr(6) : "linear";
+  switch (meta.decoded_because) {
+    case TransferSource::Asked: return curve + " (asked)";
+    case TransferSource::Declared: return curve + " (the file says so)";
+    case TransferSource::ByDepth: return curve + (c.kind == Transfer::SRGB ? " (8-bit, nothing declared)" : " (more than 8 bits, nothing declared)");
+  }
+  return curve;
 }
 
 // IEC 61966-2-1, evaluated in double. The standard's two pieces do not quite meet: the encoding
@@ -217,14 +297,16 @@ float linear_to_srgb(float v) {
 namespace {
 
 // Decodes an opened image into linear float (what load_image and decode_image share).
-Image read_opened(OIIO::ImageInput& in, const std::filesystem::path& name, const ImageLoadOptions& options) {
+Image read_opened(OIIO::ImageInput& in, const std::filesystem::path& name, const ImageLoadOptions& options,
+                  const std::optional<PngColourChunks>& png) {
   in.threads(1);
   const OIIO::ImageSpec spec = in.spec();
   if (spec.deep) throw FileError(name, "deep images are not supported");
   if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) throw FileError(name, "image has no pixels");
 
   Image image(spec.width, spec.height, spec.nchannels);
-  const Transfer transfer = decode_transfer(spec, options.transfer);
+  const Decoding decoding = decode_transfer(spec, options.transfer, png);
+  const TransferCurve& transfer = decoding.curve;
   const int channels = spec.nchannels;
   const auto basetype = OIIO::TypeDesc::BASETYPE(spec.format.basetype);
 
@@ -241,15 +323,17 @@ Image read_opened(OIIO::ImageInput& in, const std::filesystem::path& name, const
     // Float data is linear whatever is asked; other integer types come back normalised to [0, 1].
     ok = in.read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, image.pixels.data());
     const bool integer = !spec.format.is_floating_point();
-    if (ok && integer && transfer == Transfer::SRGB) {
+    if (ok && integer && transfer.kind != Transfer::Linear) {
       for (size_t i = 0; i < image.pixels.size(); ++i)
-        if (int(i % size_t(channels)) != spec.alpha_channel) image.pixels[i] = srgb_to_linear(image.pixels[i]);
+        if (int(i % size_t(channels)) != spec.alpha_channel) image.pixels[i] = decode_value(image.pixels[i], transfer);
     }
   }
   if (!ok) throw FileError(name, one_line(in.geterror(), "cannot read pixels"));
 
   image.meta.exposure_s = numeric_attribute(spec, "ExposureTime");
   image.meta.gain = numeric_attribute(spec, "btfkit:gain");
+  image.meta.decoded_with = transfer;
+  image.meta.decoded_because = decoding.source;
   in.close();
   return image;
 }
@@ -270,7 +354,12 @@ Image load_image(const std::filesystem::path& path, const ImageLoadOptions& opti
   const OIIO::ImageSpec config = read_config();
   auto in = OIIO::ImageInput::open(path.string(), &config);
   if (!in) throw FileError(path, one_line(OIIO::geterror(), "cannot open image"));
-  return read_opened(*in, path, options);
+  std::optional<PngColourChunks> png;
+  if (std::string_view(in->format_name()) == "png") {
+    std::ifstream file(path, std::ios::binary);
+    png = read_png_colour_chunks(file).value_or(PngColourChunks{});
+  }
+  return read_opened(*in, path, options, png);
 }
 
 Image decode_image(std::string_view bytes, const std::filesystem::path& name, const ImageLoadOptions& options) {
@@ -285,7 +374,9 @@ Image decode_image(std::string_view bytes, const std::filesystem::path& name, co
   OIIO::ImageSpec spec;
   if (!in->set_ioproxy(&reader) || !in->open(name.string(), spec, config))
     throw FileError(name, one_line(in->geterror(), "cannot decode image"));
-  return read_opened(*in, name, options);
+  std::optional<PngColourChunks> png;
+  if (std::string_view(in->format_name()) == "png") png = read_png_colour_chunks(bytes).value_or(PngColourChunks{});
+  return read_opened(*in, name, options, png);
 }
 
 // --- save ----------------------------------------------------------------------------------------
@@ -308,6 +399,7 @@ void save_image(const Image& image, const std::filesystem::path& path, const Ima
   const bool integer = depth == PixelDepth::U8 || depth == PixelDepth::U16;
   const Transfer transfer =
       options.transfer != Transfer::Auto ? options.transfer : depth == PixelDepth::U8 ? Transfer::SRGB : Transfer::Linear;
+  if (transfer == Transfer::Gamma) throw FileError(path, "images are saved linear or sRGB, not with a gamma curve");
   // load_image treats float files as linear, so sRGB-encoded floats would not round-trip.
   if (transfer == Transfer::SRGB && !integer)
     throw FileError(path, std::string("sRGB encoding needs an integer depth, not ") + depth_name(depth));

@@ -11,10 +11,30 @@
 namespace btfkit {
 
 enum class Transfer {
-  Auto,    // load: what the file says (OpenImageIO's oiio:ColorSpace), else sRGB for 8-bit
-           // integer files and linear for everything else. save: sRGB for 8-bit, else linear.
+  Auto,    // load: what the file says where it can be trusted, else by bit depth (load_image)
   Linear,  // values are linear radiance
   SRGB,    // IEC 61966-2-1 curve
+  Gamma,   // a pure power: linear = value^gamma (TransferCurve::gamma); load only
+};
+
+// A transfer curve with its exponent: what --transfer and the rig files' "transfer" name, spelt
+// "auto", "srgb", "linear" or "gamma:G" (G in [0.2, 5]). Converts from a plain Transfer.
+struct TransferCurve {
+  Transfer kind = Transfer::Auto;
+  double gamma = 1;  // Transfer::Gamma only
+  TransferCurve() = default;
+  TransferCurve(Transfer k) : kind(k) {}  // NOLINT(google-explicit-constructor): a plain curve
+  static TransferCurve power(double gamma);  // Transfer::Gamma; throws Error outside [0.2, 5]
+  bool operator==(const TransferCurve& o) const { return kind == o.kind && (kind != Transfer::Gamma || gamma == o.gamma); }
+  std::string name() const;  // the spelling above; "gamma:1.8"
+};
+
+// Where a loaded image's curve came from.
+enum class TransferSource {
+  Asked,     // ImageLoadOptions::transfer was not Auto
+  Declared,  // the file says (PNG: an sRGB chunk, an ICC profile or gAMA; EXR and float: linear;
+             // TIFF, JPEG: the colour space OpenImageIO reports)
+  ByDepth,   // the file says nothing that can be trusted: 8-bit sRGB, deeper linear
 };
 
 enum class PixelDepth {
@@ -30,6 +50,9 @@ enum class PixelDepth {
 struct ImageMetadata {
   std::optional<double> exposure_s;  // EXIF ExposureTime, seconds
   std::optional<double> gain;        // sensor gain, linear (btfkit:gain)
+  // load: the curve the values were decoded with (Linear for float files), and why; not saved.
+  TransferCurve decoded_with = Transfer::Linear;
+  TransferSource decoded_because = TransferSource::Declared;
 };
 
 struct Image {
@@ -45,8 +68,16 @@ struct Image {
   bool empty() const { return pixels.empty(); }
 };
 
+// Transfer::Auto decides per file (docs/formats.md, "Transfer curves"):
+// - float data (EXR, float TIFF) is linear, whatever is asked;
+// - PNG: an sRGB chunk or an ICC profile (iCCP) is sRGB; else a gAMA chunk is its power (gAMA 1.0
+//   is linear: btfkit's own frames); else nothing is declared. OpenImageIO 2.4 calls every PNG
+//   sRGB, so its word is not taken;
+// - other formats: the colour space OpenImageIO reports (sRGB, linear, GammaG);
+// - nothing declared: 8-bit is sRGB, 16-bit linear (machine-vision cameras write linear 16-bit
+//   PNG and TIFF without colour information; 8-bit files are mostly sRGB).
 struct ImageLoadOptions {
-  Transfer transfer = Transfer::Auto;  // how to decode integer pixel values
+  TransferCurve transfer = Transfer::Auto;  // how to decode integer pixel values
 };
 
 struct ImageWriteOptions {
@@ -66,8 +97,10 @@ Image decode_image(std::string_view bytes, const std::filesystem::path& name, co
 void save_image(const Image& image, const std::filesystem::path& path,
                 const ImageWriteOptions& options = {});
 
-// "auto", "srgb" or "linear" (option and JSON spelling); throws Error naming the choices.
-Transfer parse_transfer(const std::string& name);
+// "auto", "srgb", "linear" or "gamma:G" (option and JSON spelling); throws Error naming the choices.
+TransferCurve parse_transfer(const std::string& name);
+// For summaries: "sRGB (the file says so)", "linear (more than 8 bits, nothing declared)", "gamma 1.8 (asked)".
+std::string describe_decoding(const ImageMetadata& meta);
 
 // The sRGB transfer functions, exact piecewise form.
 float srgb_to_linear(float v);

@@ -46,7 +46,7 @@ struct BtfImage {
   int light = 0, view = 0;                   // grid position
   Eigen::Vector3d light_dir, view_dir;       // unit, sample frame
   std::filesystem::path texture, mask;       // mask may be empty (all valid)
-  Transfer transfer = Transfer::Auto;        // how to decode the texture (Bonn's JPEGs are sRGB)
+  TransferCurve transfer = Transfer::Auto;   // how to decode the texture (Bonn's JPEGs are sRGB)
   // If set, called (from a worker thread) to decode the texture instead of reading `texture` from
   // disk: an entry of a zip archive, say. `texture` still names the image in errors.
   std::function<Image()> decode;

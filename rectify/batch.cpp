@@ -181,6 +181,8 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
         rec.hdr = prepared.hdr;
       } else {
         prepared.photo = load_image(in.path, in.load);
+        rec.transfer = prepared.photo.meta.decoded_with.name();
+        rec.decoded = describe_decoding(prepared.photo.meta);
       }
       const Image& photo = prepared.photo;
       const auto t0 = std::chrono::steady_clock::now();

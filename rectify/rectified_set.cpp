@@ -127,6 +127,8 @@ void to_json(json& j, const RectifiedRecord& r) {
        {"turntable_deg", optional_json(r.context.turntable_deg)},
        {"sources", r.sources},
        {"hdr", r.hdr},
+       {"transfer", r.transfer.empty() ? json(nullptr) : json(r.transfer)},
+       {"decoded", r.decoded.empty() ? json(nullptr) : json(r.decoded)},
        {"truth", r.truth},
        {"seconds", r.seconds}};
 }
@@ -179,6 +181,9 @@ void from_json(const json& j, RectifiedRecord& r) {
                opt_vec("light_pos_mm"), opt_double("turntable_deg")};
   r.sources = json_field_or<json>(j, "sources", nullptr, ctx);
   r.hdr = json_field_or<json>(j, "hdr", nullptr, ctx);
+  const json transfer = json_field_or<json>(j, "transfer", nullptr, ctx), decoded = json_field_or<json>(j, "decoded", nullptr, ctx);
+  r.transfer = transfer.is_string() ? transfer.get<std::string>() : "";
+  r.decoded = decoded.is_string() ? decoded.get<std::string>() : "";
   const json pose = json_field_or<json>(j, "pose", nullptr, ctx);
   r.pose.reset();
   if (!pose.is_null()) {

@@ -82,6 +82,9 @@ struct RectifiedRecord {
   // A merged bracket: the frames it was made from ([{frame, file, exposure_us, dark: [files]}]),
   // and the merge's counts (saturated, masked). Null for an image rectified as it was stored.
   nlohmann::json sources, hdr;
+  // How the stored image was decoded (core/image.hpp): its curve ("srgb", "linear", "gamma:1.8")
+  // and the words for people ("sRGB (8-bit, nothing declared)"). Empty for a merged bracket.
+  std::string transfer, decoded;
   double seconds = 0;    // time to rectify (decode excluded)
 
   // From the sample centre to the measured camera centre; none without a pose.

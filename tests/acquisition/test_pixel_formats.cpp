@@ -17,7 +17,7 @@ using Catch::Matchers::Contains;
 namespace {
 
 Image convert(const std::vector<std::uint8_t>& bytes, std::uint32_t fourcc, int w, int h,
-              Transfer transfer = Transfer::Auto, std::uint32_t bytes_per_line = 0) {
+              TransferCurve transfer = Transfer::Auto, std::uint32_t bytes_per_line = 0) {
   return convert_frame(bytes, PixelLayout{fourcc, w, h, bytes_per_line}, PixelConversionOptions{transfer});
 }
 
@@ -131,6 +131,12 @@ TEST_CASE("RGB24, BGR24 and GREY honour the row stride and the transfer option",
   CHECK(linear.pixels == std::vector<float>{0.0f, 0.2f, 0.8f, 1.0f});
   const Image decoded = convert(grey, V4L2_PIX_FMT_GREY, 2, 2, Transfer::Auto, 3);
   CHECK(decoded.at(1, 0) == Approx(srgb_to_linear(0.2f)).margin(1e-6));
+  // A rig file's "transfer": "gamma:1.8": code / 255, to the power 1.8.
+  const Image gamma = convert(grey, V4L2_PIX_FMT_GREY, 2, 2, parse_transfer("gamma:1.8"), 3);
+  CHECK(gamma.at(1, 0) == Approx(std::pow(0.2, 1.8)).margin(1e-6));
+  CHECK(gamma.at(0, 1) == Approx(std::pow(0.8, 1.8)).margin(1e-6));
+  const Image y16 = convert({0x34, 0x12}, V4L2_PIX_FMT_Y16, 1, 1, parse_transfer("gamma:2.5"));
+  CHECK(y16.at(0, 0) == Approx(std::pow(0x1234 / 65535.0, 2.5)).margin(1e-7));
 
   const std::vector<std::uint8_t> rgb = {255, 51, 0};
   CHECK(convert(rgb, V4L2_PIX_FMT_RGB24, 1, 1, Transfer::Linear).pixels == std::vector<float>{1.0f, 0.2f, 0.0f});

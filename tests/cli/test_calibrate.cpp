@@ -40,6 +40,8 @@ TEST_CASE("btfkit calibrate camera on a simulated capture", "[cli][calibration]"
   REQUIRE(r.code == 0);
   CHECK_THAT(r.out, Contains("8 of 8 photos used") && Contains("1-sigma") && Contains("OpenCV") &&
                         Contains("cross-validation") && Contains("projection uncertainty") && Contains("000007.png"));
+  // The simulator's photos say they are linear (a gAMA chunk of 1.0), and the summary says how they were read.
+  CHECK_THAT(r.out, Contains("decoded         8 as linear (the file says so)"));
   // The camera file is a camera model every reader takes, close to the truth.
   const auto model = btfkit::read_json_file_as<btfkit::CameraModel>(camera);
   const auto truth = btfkit::read_json_file(capture / "truth.json")["camera"].get<btfkit::CameraModel>();
@@ -58,6 +60,7 @@ TEST_CASE("btfkit calibrate camera on a simulated capture", "[cli][calibration]"
     CHECK(doc["photos_used"] == 6);
     CHECK(doc["photos"][2]["note"] == "dropped (--drop)");
     CHECK(doc["photos"][5]["note"] == "dropped (--drop)");
+    CHECK(doc["photos"][0]["decoded"] == "linear (the file says so)");
     const auto c2 = btfkit::read_json_file_as<btfkit::CameraModel>(dir / "c2.json");
     CHECK(c2.fx == c2.fy);
     CHECK(doc["parameters"][1]["fixed"] == true);
