@@ -48,7 +48,7 @@ btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nl
 # The V4L2 camera uses the kernel's ioctls directly (linux/videodev2.h); see docs/camera-v4l2.md.
 btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD Threads::Threads)
 btfkit_module(model DEPS btfkit_core Eigen3::Eigen)
-btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres)
+btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres opencv_core opencv_imgproc)
 # OpenCV: the chessboard detector and calibrateCamera, the independent answer beside btfkit's.
 btfkit_module(calibration DEPS btfkit_rectify btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
 btfkit_module(sim DEPS btfkit_acquisition btfkit_core apriltag::apriltag apriltag::apriltag-utils)

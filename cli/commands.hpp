@@ -14,6 +14,7 @@ struct Command {
 Command add_sim_command(CLI::App& app);
 Command add_info_command(CLI::App& app);
 Command add_rectify_command(CLI::App& app);
+Command add_detect_command(CLI::App& app);
 Command add_calibrate_command(CLI::App& app);
 // `btfkit calibrate radiometry`, a subcommand of calibrate: returns its runner.
 std::function<int()> add_calibrate_radiometry(CLI::App& calibrate);

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
                                            btfkit::cli::add_dome_command(app),
                                            btfkit::cli::add_calibrate_command(app),
                                            btfkit::cli::add_hdr_command(app),
+                                           btfkit::cli::add_detect_command(app),
                                            btfkit::cli::add_rectify_command(app),
                                            btfkit::cli::add_build_command(app),
                                            btfkit::cli::add_synth_command(app),

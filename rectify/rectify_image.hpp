@@ -85,11 +85,13 @@ class BoardCornerFinder {
   };
   // `camera` may be null (no lens model known: edges are fitted as straight lines in the image).
   Found find(const Image& photo, const CameraModel* camera);
+  // The detections `find` starts from (a first look on a decimated image, finer ones while board
+  // tags are missing), unfiltered.
+  std::vector<TagDetection> detect_board_tags(const Image& photo);
+  const TagDetector& detector() const { return detector_; }
   const Board& board() const { return board_; }
 
  private:
-  std::vector<TagDetection> detect_board_tags(const Image& photo);
-
   Board board_;
   RectifyOptions options_;
   TagDetector detector_;
