@@ -44,7 +44,11 @@ double median(std::vector<double> v) {
 
 TEST_CASE("btfkit detect lists the board's tags with refined corners where the truth puts them", "[cli][detect]") {
   test::TempDir dir("detect");
-  REQUIRE(test::run_btfkit("sim --out " + (dir.path / "s").string() + " --views 3 --lights 1 --width 1280 --height 960 --supersampling 6 -q", dir.path).code == 0);
+  // The rectification accuracy set (docs/rectify.md), one LED: 13 views to 65 degrees.
+  REQUIRE(test::run_btfkit("sim --config " + std::string(BTFKIT_SOURCE_DIR) + "/examples/sim/rectify-accuracy.json --lights 1 --out " +
+                               (dir.path / "s").string() + " -q",
+                           dir.path)
+              .code == 0);
   const Session s = read_session(dir.path / "s");
   const GroundTruth truth = read_ground_truth(dir.path / "s");
   const Board board = load_board(dir.path / "s" / "board.json");
@@ -85,10 +89,8 @@ TEST_CASE("btfkit detect lists the board's tags with refined corners where the t
     }
   }
   std::printf("btfkit detect: refined corners against the truth, median %.4f px over %zu corners\n", median(errors), errors.size());
-  CHECK(errors.size() == 3 * board.tags.size() * 4);
-  // Measured 0.039 px (rectify's own truth check on the same photos: 0.041 px). The issue asks
-  // for 0.03: not met on these photos (docs/rectify.md, "btfkit detect").
-  CHECK(median(errors) <= 0.05);
+  CHECK(errors.size() == 13 * board.tags.size() * 4);
+  CHECK(median(errors) <= 0.03);  // 0.0190 px measured, as bench/rectify_accuracy measures rectify's
 
   // The text report and the picture.
   const fs::path photo = s.dir / s.frames.front().file;
