@@ -69,7 +69,7 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, const re
     if (const auto d = r.view_deviation_deg()) deviation.push_back(*d);
     if (r.truth.is_object()) {
       h_err.push_back(r.truth.value("homography_error_px", NAN));
-      c_err.push_back(r.truth.value("corner_error_median_px", NAN));
+      if (r.truth.contains("corner_error_median_px")) c_err.push_back(r.truth["corner_error_median_px"]);
       if (r.truth.contains("texture_psnr_db")) psnr.push_back(r.truth["texture_psnr_db"]);
       if (r.truth.contains("view_dir_error_deg")) v_err.push_back(r.truth["view_dir_error_deg"]);
       if (r.truth.contains("view_dir_nominal_error_deg")) v_err_nominal.push_back(r.truth["view_dir_nominal_error_deg"]);
@@ -86,6 +86,21 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, const re
   for (const auto& r : s.records)
     if (!r.decoded.empty()) ++decodings[r.decoded];
   for (const auto& [how, n] : decodings) std::printf("  decoded         %ld as %s\n", n, how.c_str());
+  if (s.registered_by_view > 0) {
+    std::printf("  registration    once per view for %ld images (their view's homography, fitted to all its frames)",
+                s.registered_by_view);
+    if (s.rescued) std::printf("; %ld of them found too little of the board alone and are kept", s.rescued);
+    std::printf("\n");
+  }
+  for (size_t k = 0; k < s.off_their_view.size() && k < 10; ++k) {
+    const long index = s.off_their_view[k];
+    const auto it = std::find_if(s.records.begin(), s.records.end(), [&](const auto& r) { return r.index == index; });
+    std::printf("  moved?          %s: its own homography is %.2f px from its view's: did the camera or the sample move?\n",
+                it->source.c_str(), *it->frame_deviation_px);
+  }
+  if (s.off_their_view.size() > 10)
+    std::printf("  ... and %zu more frames off their view's homography (records.jsonl: frame_deviation_px)\n",
+                s.off_their_view.size() - 10);
   if (!rms.empty()) {
     std::printf("  corner RMS      median %.4f px after refinement (DLT alone %.4f px), max %.4f px\n",
                 median(rms), median(rms_dlt), *std::max_element(rms.begin(), rms.end()));
@@ -178,6 +193,9 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out, double ma
     if (!r.sources.is_null()) j["sources"] = r.sources;
     if (!r.hdr.is_null()) j["hdr"] = r.hdr;
     if (!r.transfer.empty()) j["transfer"] = r.transfer, j["decoded"] = r.decoded;
+    j["registration"] = r.registration;
+    if (r.frame_deviation_px) j["frame_deviation_px"] = *r.frame_deviation_px;
+    if (!r.frame_reason.empty()) j["frame_reason"] = r.frame_reason;
     images.push_back(j);
   }
   json spread = json::array();
@@ -187,6 +205,7 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out, double ma
   return {{"out", out.string()}, {"total", s.total}, {"accepted", s.accepted}, {"rejected", s.rejected},
           {"near_field", spread},
           {"skipped", s.skipped}, {"seconds", s.seconds}, {"units", header.units}, {"radiometry", header.radiometry},
+          {"registration", {{"by_view", s.registered_by_view}, {"rescued", s.rescued}, {"off_their_view", s.off_their_view}}},
           {"view_directions", {{"measured", s.measured_poses}, {"max_deviation_deg", max_deviation_deg},
                                {"flagged", s.view_deviating.size()}, {"flagged_images", s.view_deviating}}},
           {"stage_seconds", {{"detect", s.stage_seconds.detect_s}, {"refine", s.stage_seconds.refine_s},
@@ -199,9 +218,9 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out, double ma
 Command add_rectify_command(CLI::App& app) {
   struct Options {
     std::string session, images, board, camera, out, format = "exr", transfer = "auto";
-    double texels_per_mm = 0, max_view_deviation = 2;
+    double texels_per_mm = 0, max_view_deviation = 2, max_frame_deviation = 0.5;
     int size = 0, threads = 0;
-    bool force = false, json = false, quiet = false, no_refine = false, no_dark = false;
+    bool force = false, json = false, quiet = false, no_refine = false, no_dark = false, per_frame = false;
     rectify::RectifyOptions r;
     std::string radiometry;
     double gain = 0, read_noise = 0, black_level = 0, white_level = 1;
@@ -244,6 +263,12 @@ Command add_rectify_command(CLI::App& app) {
   sub->add_option("--min-inside", o->r.min_inside_fraction, "Less of the texture inside the photo: rejected (default 0.5)")
       ->check(CLI::Range(0.0, 1.0));
   sub->add_flag("--no-refine", o->no_refine, "Use the detector's corners and DLT only (for comparison)");
+  sub->add_flag("--per-frame", o->per_frame,
+                "Register every frame on its own (default for a session: once per view, from all its frames, so "
+                "texels line up and dark frames are kept)");
+  sub->add_option("--max-frame-deviation", o->max_frame_deviation,
+                  "Flag frames whose own homography is further than this (px) from their view's (default 0.5)")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--radiometry", o->radiometry,
                   "Radiometric calibration (btfkit calibrate radiometry): textures become reflectance, 1 = a perfect "
                   "white diffuser")
@@ -319,6 +344,8 @@ Command add_rectify_command(CLI::App& app) {
             b.threads = o->threads;
             b.force = o->force;
             b.max_view_deviation_deg = o->max_view_deviation;
+            b.per_frame = o->per_frame;
+            b.max_frame_deviation_px = o->max_frame_deviation;
             b.progress.enabled = !o->quiet;
             if (radiometry) {
               b.radiometry = &*radiometry;

@@ -12,6 +12,7 @@
 #include "rectify/pose.hpp"
 #include "rectify/reflectance.hpp"
 #include "rectify/truth_check.hpp"
+#include "rectify/view_registration.hpp"
 
 namespace btfkit::rectify {
 namespace fs = std::filesystem;
@@ -118,8 +119,8 @@ nlohmann::json truth_errors(const RectifiedImage& r, const BatchInput& in, const
                                            ideal.empty() ? nullptr : &ideal, scale);
   std::vector<double> c = e.corner_errors_px;
   std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
-  nlohmann::json j = {{"homography_error_px", e.homography_px},
-                      {"corner_error_median_px", c.empty() ? 0.0 : c[c.size() / 2]}};
+  nlohmann::json j = {{"homography_error_px", e.homography_px}};
+  if (!c.empty()) j["corner_error_median_px"] = c[c.size() / 2];  // none: no corners of its own
   if (!r.texture.empty() && ideal.width == r.texture.width && ideal.height == r.texture.height) {
     j["texture_psnr_db"] = e.texture_psnr_db;  // else not compared (another texel density, no white)
     j["texture_rmse"] = e.texture_rmse;
@@ -161,11 +162,81 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
   per_worker.detector.threads = std::max(1, threads / workers);
   per_worker.warp.threads = per_worker.detector.threads;
   std::vector<std::unique_ptr<Rectifier>> rectifiers(static_cast<size_t>(workers));
+  auto rectifier = [&](int w) -> Rectifier& {
+    if (!rectifiers[size_t(w)])
+      rectifiers[size_t(w)] = std::make_unique<Rectifier>(header.board, std::nullopt, header.texture, per_worker);
+    return *rectifiers[size_t(w)];
+  };
+  // The photo of an input (its record learns how it was made or decoded).
+  auto photo_of = [](const BatchInput& in, RectifiedRecord& rec) {
+    PreparedPhoto prepared;
+    if (in.prepare) {
+      prepared = in.prepare();
+      rec.hdr = prepared.hdr;
+    } else {
+      prepared.photo = load_image(in.path, in.load);
+      rec.transfer = prepared.photo.meta.decoded_with.name();
+      rec.decoded = describe_decoding(prepared.photo.meta);
+    }
+    return prepared;
+  };
+  auto cannot_read = [](const BatchInput& in, const std::exception& e) {
+    return std::string(in.prepare ? "cannot prepare the photo: " : "cannot read image: ") + e.what();
+  };
+
+  // One registration per view (view_registration.hpp): the frames of a view (camera, view index
+  // and turntable angle) are measured first, then all warped with one homography.
+  std::vector<std::string> view_of(todo.size());  // empty: registered alone
+  auto key = [](const std::string& camera, const FrameContext& c) {
+    return camera + "\x1f" + std::to_string(*c.view) + "\x1f" + std::to_string(c.turntable_deg.value_or(0));
+  };
+  if (!batch.per_frame)
+    for (size_t i = 0; i < todo.size(); ++i)
+      if (todo[i]->context.view) view_of[i] = key(cameras[i], todo[i]->context);
+  std::vector<RectifiedImage> measured(todo.size());
+  std::vector<double> measure_s(todo.size(), 0);
+  std::vector<size_t> grouped;
+  for (size_t i = 0; i < todo.size(); ++i)
+    if (!view_of[i].empty()) grouped.push_back(i);
+  if (!grouped.empty()) {
+    Progress measuring("register", long(grouped.size()), "images", batch.progress);
+    parallel_for_workers(grouped.size(), workers, [&](size_t g, int w) {
+      const size_t i = grouped[g];
+      RectifiedRecord scratch;
+      try {
+        const PreparedPhoto p = photo_of(*todo[i], scratch);
+        const auto t0 = std::chrono::steady_clock::now();
+        measured[i] = rectifier(w).measure(p.photo, header.camera_of(cameras[i]));
+        measure_s[i] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      } catch (const std::exception& e) {
+        measured[i].quality.reason = cannot_read(*todo[i], e);
+      }
+      measuring.advance();
+    });
+    measuring.finish();
+  }
+  std::map<std::string, ViewRegistration> views;
+  for (const RectifiedRecord& r : writer.existing())  // a view begun in an earlier run keeps its homography
+    if (r.registration == "view" && r.context.view && r.view_frames > 0) {
+      ViewRegistration v;
+      v.ok = true;
+      v.homography = r.homography;
+      v.frames = int(r.view_frames);
+      v.pose = r.pose;
+      v.pose_rms_px = r.pose_rms_px;
+      views.emplace(key(r.camera, r.context), v);
+    }
+  {
+    std::map<std::string, std::vector<const RectifiedImage*>> frames;
+    std::map<std::string, std::string> camera_of_view;
+    for (size_t i : grouped) frames[view_of[i]].push_back(&measured[i]), camera_of_view[view_of[i]] = cameras[i];
+    for (const auto& [k, f] : frames)
+      if (!views.count(k)) views.emplace(k, register_view(f, header.camera_of(camera_of_view[k]), per_worker));
+  }
+
   std::mutex mutex;
   Progress progress("rectify", long(todo.size()), "images", batch.progress);
   parallel_for_workers(todo.size(), workers, [&](size_t i, int w) {
-    if (!rectifiers[size_t(w)])
-      rectifiers[size_t(w)] = std::make_unique<Rectifier>(header.board, std::nullopt, header.texture, per_worker);
     const BatchInput& in = *todo[i];
     RectifiedRecord rec;
     rec.index = in.index;
@@ -174,27 +245,43 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
     rec.context = in.context;
     rec.sources = in.sources;
     RectifiedImage r;
+    const CameraModel* cam = header.camera_of(rec.camera);
     try {
-      PreparedPhoto prepared;
-      if (in.prepare) {
-        prepared = in.prepare();
-        rec.hdr = prepared.hdr;
-      } else {
-        prepared.photo = load_image(in.path, in.load);
-        rec.transfer = prepared.photo.meta.decoded_with.name();
-        rec.decoded = describe_decoding(prepared.photo.meta);
-      }
-      const Image& photo = prepared.photo;
+      const PreparedPhoto prepared = photo_of(in, rec);
+      const Image* valid = prepared.valid.empty() ? nullptr : &prepared.valid;
       const auto t0 = std::chrono::steady_clock::now();
-      r = rectifiers[size_t(w)]->rectify(photo, header.camera_of(rec.camera),
-                                         prepared.valid.empty() ? nullptr : &prepared.valid);
+      if (view_of[i].empty()) {
+        rec.registration = "frame";
+        r = rectifier(w).rectify(prepared.photo, cam, valid);
+      } else {
+        const ViewRegistration& v = views.at(view_of[i]);
+        rec.registration = "view";
+        r = std::move(measured[i]);
+        const bool other_size = cam && (prepared.photo.width != cam->width || prepared.photo.height != cam->height);
+        if (!v.ok) {
+          r.quality.reason += " (and its view could not be registered: " + v.reason + ")";
+        } else if (other_size) {
+          // Not the view's picture: its own verdict (the size mismatch) stands.
+        } else {
+          if (r.quality.accepted)
+            rec.frame_deviation_px = homography_error_px(r.homography, v.homography, header.board.sample);
+          else
+            rec.frame_reason = r.quality.reason;
+          rec.view_frames = v.frames;
+          r.homography = v.homography;
+          r.pose = v.pose;
+          r.pose_rms_px = v.pose_rms_px;
+          rectifier(w).warp(r, prepared.photo, v.homography, cam, valid);
+        }
+      }
       if (batch.radiometry && r.quality.accepted)
         to_reflectance(r.texture, r.mask, header.texture, *batch.radiometry, in.context, rec.camera);
-      rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (truth && !r.corners.empty()) rec.truth = truth_errors(r, in, rec.camera, *truth, header, batch.radiometry != nullptr);
+      rec.seconds = measure_s[i] + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (truth && (!r.corners.empty() || r.quality.accepted))
+        rec.truth = truth_errors(r, in, rec.camera, *truth, header, batch.radiometry != nullptr);
     } catch (const std::exception& e) {  // an unreadable image is a verdict, not the end of the batch
       r = RectifiedImage{};
-      r.quality.reason = std::string(in.prepare ? "cannot prepare the photo: " : "cannot read image: ") + e.what();
+      r.quality.reason = cannot_read(in, e);
     }
     rec.accepted = r.quality.accepted;
     rec.reason = r.quality.reason;
@@ -220,6 +307,11 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
     summary.measured_poses += r.pose.has_value();
     const auto deviation = r.view_deviation_deg();
     if (deviation && *deviation > batch.max_view_deviation_deg) summary.view_deviating.push_back(r.index);
+    if (r.registration == "view") {
+      ++summary.registered_by_view;
+      if (r.frame_deviation_px && *r.frame_deviation_px > batch.max_frame_deviation_px) summary.off_their_view.push_back(r.index);
+      if (r.accepted && !r.frame_reason.empty()) ++summary.rescued;
+    }
   }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;

@@ -59,6 +59,12 @@ std::map<std::string, CameraModel> session_camera_models(const SessionHeader& he
 
 struct BatchOptions {
   int threads = 0;  // 0: all cores. Images run in parallel; a lone image uses them inside.
+  // Inputs with a view (a session's frames) are registered once per view: measured, then all
+  // warped with the view's homography (rectify/view_registration.hpp). true: each on its own.
+  bool per_frame = false;
+  // A frame whose own homography is further than this from its view's (the largest displacement
+  // over the sample's corners, undistorted px) is flagged: the camera or the sample moved.
+  double max_frame_deviation_px = 0.5;
   bool force = false;  // start RECT_DIR anew instead of continuing it
   // A measured view direction further than this from the nominal one (the session's) is flagged
   // in the summary (a camera that was bumped, or a wrong rig file); never a rejection.
@@ -76,6 +82,9 @@ struct BatchSummary {
   std::vector<RectifiedRecord> records;   // all, including those of earlier runs
   long measured_poses = 0;                // records with a measured pose
   std::vector<long> view_deviating;       // indices of records beyond max_view_deviation_deg
+  long registered_by_view = 0;            // records warped with their view's homography
+  long rescued = 0;                       // of those, accepted although their own measurement failed
+  std::vector<long> off_their_view;       // indices beyond max_frame_deviation_px
 };
 
 // `truth`, when given (a simulated session), adds errors against it to each record (using the

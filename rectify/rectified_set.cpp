@@ -129,6 +129,10 @@ void to_json(json& j, const RectifiedRecord& r) {
        {"hdr", r.hdr},
        {"transfer", r.transfer.empty() ? json(nullptr) : json(r.transfer)},
        {"decoded", r.decoded.empty() ? json(nullptr) : json(r.decoded)},
+       {"registration", r.registration},
+       {"view_frames", r.registration == "view" ? json(r.view_frames) : json(nullptr)},
+       {"frame_deviation_px", optional_json(r.frame_deviation_px)},
+       {"frame_reason", r.frame_reason.empty() ? json(nullptr) : json(r.frame_reason)},
        {"truth", r.truth},
        {"seconds", r.seconds}};
 }
@@ -184,6 +188,13 @@ void from_json(const json& j, RectifiedRecord& r) {
   const json transfer = json_field_or<json>(j, "transfer", nullptr, ctx), decoded = json_field_or<json>(j, "decoded", nullptr, ctx);
   r.transfer = transfer.is_string() ? transfer.get<std::string>() : "";
   r.decoded = decoded.is_string() ? decoded.get<std::string>() : "";
+  r.registration = json_field_or<std::string>(j, "registration", "frame", ctx);
+  if (r.registration != "frame" && r.registration != "view")
+    throw Error(ctx + ": registration must be \"frame\" or \"view\", not \"" + r.registration + "\"");
+  r.view_frames = opt_int("view_frames").value_or(0);
+  r.frame_deviation_px = opt_double("frame_deviation_px");
+  const json frame_reason = json_field_or<json>(j, "frame_reason", nullptr, ctx);
+  r.frame_reason = frame_reason.is_string() ? frame_reason.get<std::string>() : "";
   const json pose = json_field_or<json>(j, "pose", nullptr, ctx);
   r.pose.reset();
   if (!pose.is_null()) {

@@ -85,6 +85,13 @@ struct RectifiedRecord {
   // How the stored image was decoded (core/image.hpp): its curve ("srgb", "linear", "gamma:1.8")
   // and the words for people ("sRGB (8-bit, nothing declared)"). Empty for a merged bracket.
   std::string transfer, decoded;
+  // "view": warped with its view's homography (batch.hpp); "frame": with its own. With a view:
+  // how many frames the view was fitted to, how far the frame's own homography is from it
+  // (none when it had none), and why its own measurement failed (empty when it did not).
+  std::string registration = "frame";
+  long view_frames = 0;
+  std::optional<double> frame_deviation_px;
+  std::string frame_reason;
   double seconds = 0;    // time to rectify (decode excluded)
 
   // From the sample centre to the measured camera centre; none without a pose.

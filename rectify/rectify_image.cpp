@@ -192,6 +192,12 @@ Rectifier::Rectifier(Board board, std::optional<CameraModel> camera, TextureFram
 RectifiedImage Rectifier::rectify(const Image& photo) { return rectify(photo, camera_ ? &*camera_ : nullptr); }
 
 RectifiedImage Rectifier::rectify(const Image& photo, const CameraModel* cam, const Image* valid) {
+  RectifiedImage out = measure(photo, cam);
+  if (out.quality.accepted) warp(out, photo, out.homography, cam, valid);
+  return out;
+}
+
+RectifiedImage Rectifier::measure(const Image& photo, const CameraModel* cam) {
   RectifiedImage out;
   ImageQuality& q = out.quality;
   if (cam && !(camera_ && cam == &*camera_)) cam->validate();  // the constructor checked its own
@@ -266,8 +272,14 @@ RectifiedImage Rectifier::rectify(const Image& photo, const CameraModel* cam, co
     q.reason = buf;
     return out;
   }
+  q.accepted = true;  // so far: the warp decides the rest
+  return out;
+}
 
-  t = Clock::now();
+void Rectifier::warp(RectifiedImage& out, const Image& photo, const Eigen::Matrix3d& H, const CameraModel* cam,
+                     const Image* valid) {
+  ImageQuality& q = out.quality;
+  const auto t = Clock::now();
   WarpResult w = warp_to_texture(photo, H, cam, frame_, options_.warp, valid);
   out.times.warp_s = seconds_since(t);
   q.valid_fraction = w.valid_fraction;
@@ -277,12 +289,13 @@ RectifiedImage Rectifier::rectify(const Image& photo, const CameraModel* cam, co
     std::snprintf(buf, sizeof buf, "only %.0f%% of the texture is inside the photo (minimum %.0f%%)",
                   100 * w.inside_fraction, 100 * options_.min_inside_fraction);
     q.reason = buf;
-    return out;
+    q.accepted = false;
+    return;
   }
   out.texture = std::move(w.texture);
   out.mask = std::move(w.mask);
+  q.reason.clear();
   q.accepted = true;
-  return out;
 }
 
 }  // namespace btfkit::rectify

@@ -107,6 +107,13 @@ class Rectifier {
   // instead of the one given at construction. `valid`: the photo's own pixel validity, for a
   // merged bracket (see warp_to_texture); null: saturation is judged from the values.
   RectifiedImage rectify(const Image& photo, const CameraModel* camera, const Image* valid = nullptr);
+  // rectify() in two steps. measure: detection, corners, homography, pose and every verdict but
+  // the texture's; quality.accepted says whether the geometry passed. warp: the texture through
+  // the homography H (the photo's own, or its view's: rectify/view_registration.hpp), accepted
+  // unless too little of it is inside the photo (which then is the reason).
+  RectifiedImage measure(const Image& photo, const CameraModel* camera);
+  void warp(RectifiedImage& r, const Image& photo, const Eigen::Matrix3d& H, const CameraModel* camera,
+            const Image* valid = nullptr);
   const TextureFrame& frame() const { return frame_; }
 
  private:

@@ -46,7 +46,7 @@ std::vector<Eigen::Vector3d> SimDomeConfig::led_factors(int count, std::uint64_t
     const std::uint64_t key = hash_combine(seed, 0x1ED00000ull + std::uint64_t(i));
     // A relative spread as a normal factor, kept positive: an LED never goes dark or negative.
     auto factor = [&](double sigma, int k) { return std::max(0.2, 1 + sigma * standard_normal(hash_combine(key, std::uint64_t(k)))); };
-    const double a = factor(intensity_spread, 0);
+    const double a = factor(intensity_spread, 0) * (size_t(i) < scale.size() ? scale[size_t(i)] : 1.0);
     f.emplace_back(a * factor(colour_spread, 1), a * factor(colour_spread, 2), a * factor(colour_spread, 3));
   }
   return f;
@@ -123,6 +123,11 @@ void SimConfig::validate() const {
     for (const auto& n : material_names()) list += (list.empty() ? "" : ", ") + n;
     throw Error("sim config: unknown material '" + material.name + "' (built in: " + list + ")");
   }
+  if (int(dome.scale.size()) > dome.layout.count)
+    throw Error("sim config: lights.scale has " + std::to_string(dome.scale.size()) + " factors for " +
+                std::to_string(dome.layout.count) + " LEDs");
+  for (double f : dome.scale)
+    if (!(f > 0 && f <= 10)) throw Error("sim config: lights.scale factors must be in (0, 10]");
   if (!(dome.position_jitter_mm >= 0 && dome.position_jitter_mm <= 50))
     throw Error("sim config: lights.position_jitter_mm must be in [0, 50]");
   if (spheres) {
@@ -235,6 +240,7 @@ void to_json(json& j, const SimConfig& c) {
   if (c.noise_seed != 0) j["noise_seed"] = c.noise_seed;  // absent when unset: older sessions' headers stay the same
   // Likewise the LED jitter and the spheres: written only when used.
   if (c.dome.position_jitter_mm != 0) j["lights"]["position_jitter_mm"] = c.dome.position_jitter_mm;
+  if (!c.dome.scale.empty()) j["lights"]["scale"] = c.dome.scale;
   if (c.spheres) {
     const SimSpheresConfig& sp = *c.spheres;
     json o = {{"radius_mm", sp.radius_mm}, {"reflectance", sp.reflectance}, {"led_radius_mm", sp.led_radius_mm},
@@ -334,6 +340,7 @@ void update_from_json(SimConfig& c, const json& j) {
     f.get("colour_spread", c.dome.colour_spread);
     f.get("beam_exponent", c.dome.beam_exponent);
     f.get("position_jitter_mm", c.dome.position_jitter_mm);
+    f.get("scale", c.dome.scale);
   }
   if (const json* sj = top.child("spheres")) {
     if (!c.spheres) c.spheres.emplace();

@@ -69,6 +69,9 @@ struct SimDomeConfig {
   // No dome is built as drawn: each LED's true position is the nominal one plus a 3-D normal
   // offset of this 1 sigma per axis (drawn per LED from the config's seed). 0: as drawn.
   double position_jitter_mm = 0;
+  // A factor on the radiant intensity of LED i (on top of the spread), for the first LEDs; the
+  // rest 1. A dim or failing LED: [1, 1, 0.02].
+  std::vector<double> scale;
 
   // The true positions of LEDs at `nominal` positions (the same when position_jitter_mm is 0).
   std::vector<Eigen::Vector3d> true_positions(const std::vector<Eigen::Vector3d>& nominal, std::uint64_t seed) const;

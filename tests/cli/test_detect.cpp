@@ -15,6 +15,7 @@
 #include "core/image.hpp"
 #include "core/json_io.hpp"
 #include "core/session.hpp"
+#include "support/median.hpp"
 #include "support/run_btfkit.hpp"
 #include "support/temp_dir.hpp"
 
@@ -32,12 +33,6 @@ Eigen::Vector2d true_pixel(const Eigen::Matrix3d& H, const CameraModel& cam, con
   const Eigen::Vector2d n((u.x() / u.z() - cam.cx) / cam.fx, (u.y() / u.z() - cam.cy) / cam.fy);
   const Eigen::Vector2d d = cam.distort(n);
   return {cam.fx * d.x() + cam.cx, cam.fy * d.y() + cam.cy};
-}
-
-double median(std::vector<double> v) {
-  REQUIRE_FALSE(v.empty());
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
 }
 
 }  // namespace
@@ -88,9 +83,9 @@ TEST_CASE("btfkit detect lists the board's tags with refined corners where the t
       }
     }
   }
-  std::printf("btfkit detect: refined corners against the truth, median %.4f px over %zu corners\n", median(errors), errors.size());
+  std::printf("btfkit detect: refined corners against the truth, median %.4f px over %zu corners\n", test::median(errors), errors.size());
   CHECK(errors.size() == 13 * board.tags.size() * 4);
-  CHECK(median(errors) <= 0.03);  // 0.0190 px measured, as bench/rectify_accuracy measures rectify's
+  CHECK(test::median(errors) <= 0.03);  // 0.0190 px measured, as bench/rectify_accuracy measures rectify's
 
   // The text report and the picture.
   const fs::path photo = s.dir / s.frames.front().file;
@@ -108,7 +103,7 @@ TEST_CASE("btfkit detect lists the board's tags with refined corners where the t
   CHECK(red > 16 * 4 * 20);
 }
 
-TEST_CASE("btfkit detect: a photo without tags says so and exits non-zero; bad input is a clear error", "[cli][detect][errors]") {
+TEST_CASE("btfkit detect: a photo without tags says so and exits non-zero, and bad input is a clear error", "[cli][detect][errors]") {
   test::TempDir dir("detect-none");
   save_image(Image(200, 150, 3, 0.5f), dir.path / "grey.png");
   const auto none = test::run_btfkit("detect " + (dir.path / "grey.png").string(), dir.path);

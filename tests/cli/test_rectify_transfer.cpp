@@ -17,6 +17,7 @@
 #include "core/json_io.hpp"
 #include "core/png_chunks.hpp"
 #include "core/session.hpp"
+#include "support/median.hpp"
 #include "support/run_btfkit.hpp"
 #include "support/temp_dir.hpp"
 
@@ -87,18 +88,12 @@ Run rectify(const fs::path& dir, const std::string& out, const std::string& extr
   return run;
 }
 
-double median(std::vector<double> v) {
-  REQUIRE_FALSE(v.empty());
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
-
 // Every one of the 4 photos accepted, with a homography within `bound_px` of the truth (median).
 void check_all_accepted(const Run& run, double bound_px) {
   INFO(run.result.err);
   REQUIRE(run.result.code == 0);
   CHECK(run.accepted == 4);
-  CHECK(median(run.errors_px) < bound_px);
+  CHECK(test::median(run.errors_px) < bound_px);
 }
 
 }  // namespace
@@ -115,7 +110,7 @@ TEST_CASE("rectify --images: 16-bit linear PNGs without colour information are l
   REQUIRE(j.code == 0);
   for (const auto& im : json::parse(j.out)["images"]) CHECK(im["decoded"] == "linear (more than 8 bits, nothing declared)");
   std::printf("rectify --images, 16-bit linear PNGs without colour chunks, auto: homography error median %.4f px\n",
-              median(automatic.errors_px));
+              test::median(automatic.errors_px));
 }
 
 TEST_CASE("rectify --images: 8-bit linear PNGs without colour information need --transfer linear", "[cli][rectify][transfer]") {
@@ -131,11 +126,11 @@ TEST_CASE("rectify --images: 8-bit linear PNGs without colour information need -
   REQUIRE(automatic.result.code == 0);
   const auto as_srgb = test::run_btfkit(rectify_photos(dir.path, "auto-shown"), dir.path);
   CHECK_THAT(as_srgb.out, Contains("decoded         4 as sRGB (8-bit, nothing declared)"));
-  if (automatic.accepted > 0) CHECK(median(automatic.errors_px) > 3 * median(linear.errors_px));
+  if (automatic.accepted > 0) CHECK(test::median(automatic.errors_px) > 3 * test::median(linear.errors_px));
   std::printf("rectify --images, 8-bit linear PNGs without colour chunks: --transfer linear %.4f px; decoded as sRGB: "
               "%ld of 4 accepted%s\n",
-              median(linear.errors_px), automatic.accepted,
-              automatic.accepted ? (", median " + std::to_string(median(automatic.errors_px)) + " px").c_str() : "");
+              test::median(linear.errors_px), automatic.accepted,
+              automatic.accepted ? (", median " + std::to_string(test::median(automatic.errors_px)) + " px").c_str() : "");
 }
 
 TEST_CASE("rectify --transfer: a bad curve or a session is a one-line error, nothing written", "[cli][rectify][transfer][errors]") {
