@@ -160,6 +160,9 @@ TEST_CASE("radiometry: dark frames hold the black level and dark current, Poisso
 TEST_CASE("radiometry: LED factors scatter by the configured relative spreads, positive, per LED", "[sim][radiometry][leds]") {
   sim::SimDomeConfig d;
   CHECK(d.led_factors(5, 1) == std::vector<Eigen::Vector3d>(5, Eigen::Vector3d::Ones()));
+  d.scale = {1, 0.02};  // a dim LED: exactly its factor, the others untouched
+  CHECK(d.led_factors(3, 1) == std::vector<Eigen::Vector3d>{Eigen::Vector3d::Ones(), Eigen::Vector3d::Constant(0.02), Eigen::Vector3d::Ones()});
+  d.scale.clear();
   d.intensity_spread = 0.1;
   d.colour_spread = 0.03;
   const auto f = d.led_factors(2000, 7);

@@ -68,7 +68,7 @@ TEST_CASE("sim config: radiometric fields read, round-trip and are checked", "[s
   update_from_json(c, nlohmann::json::parse(R"({
       "material": {"name": "white", "white_albedo": 0.95},
       "sensor": {"black_level": 0.01, "dark_current_e_per_s": 50, "dark_current_spread": 0.5},
-      "lights": {"intensity_spread": 0.1, "colour_spread": 0.03, "beam_exponent": 1},
+      "lights": {"intensity_spread": 0.1, "colour_spread": 0.03, "beam_exponent": 1, "scale": [1, 0.02]},
       "camera": {"vignetting_power": 4},
       "truth": {"white": true}})"));
   CHECK(c.material.name == "white");
@@ -79,6 +79,7 @@ TEST_CASE("sim config: radiometric fields read, round-trip and are checked", "[s
   CHECK(c.dome.intensity_spread == 0.1);
   CHECK(c.dome.colour_spread == 0.03);
   CHECK(c.dome.beam_exponent == 1);
+  CHECK(c.dome.scale == std::vector<double>{1, 0.02});
   CHECK(c.camera.vignetting_power == 4);
   CHECK(c.truth_white);
   c.validate();
@@ -98,6 +99,8 @@ TEST_CASE("sim config: radiometric fields read, round-trip and are checked", "[s
   CHECK_THROWS_WITH(invalid(R"({"lights": {"intensity_spread": -0.1}})"), Contains("intensity_spread"));
   CHECK_THROWS_WITH(invalid(R"({"lights": {"colour_spread": -0.1}})"), Contains("colour_spread"));
   CHECK_THROWS_WITH(invalid(R"({"lights": {"beam_exponent": -1}})"), Contains("beam_exponent"));
+  CHECK_THROWS_WITH(invalid(R"({"lights": {"scale": [1, 0]}})"), Contains("lights.scale factors must be in (0, 10]"));
+  CHECK_THROWS_WITH(invalid(R"({"lights": {"count": 2, "scale": [1, 1, 1]}})"), Contains("lights.scale has 3 factors for 2 LEDs"));
   CHECK_THROWS_WITH(invalid(R"({"camera": {"vignetting_power": -2}})"), Contains("vignetting_power"));
   CHECK_THROWS_WITH(invalid(R"({"material": {"white_albedo": 1.2}})"), Contains("white_albedo"));
   CHECK_THROWS_WITH(invalid(R"({"lights": {"beam": 1}})"), Contains("unknown field 'lights.beam'"));
