@@ -51,6 +51,13 @@ std::string lowercase(std::string_view s) {
 
 // --- decoding ------------------------------------------------------------------------------------
 
+// A declared power-law curve (value = light^(1/g)): linear within 1 %, else gamma:g if in range.
+std::optional<TransferCurve> curve_of_gamma(double g) {
+  if (std::abs(g - 1) < 0.01) return Transfer::Linear;
+  if (g >= 0.2 && g <= 5) return TransferCurve::power(g);
+  return std::nullopt;
+}
+
 // What OpenImageIO says of a file's transfer curve, in any common spelling ("sRGB",
 // "srgb_texture"; "Linear", "lin_srgb", "scene_linear"; "Gamma1.8").
 std::optional<TransferCurve> declared_transfer(const OIIO::ImageSpec& spec) {
@@ -60,8 +67,7 @@ std::optional<TransferCurve> declared_transfer(const OIIO::ImageSpec& spec) {
   if (cs.starts_with("gamma")) {
     char* end = nullptr;
     const double g = std::strtod(cs.c_str() + 5, &end);
-    if (end != cs.c_str() + 5 && *end == '\0' && g >= 0.2 && g <= 5)
-      return std::abs(g - 1) < 0.01 ? TransferCurve(Transfer::Linear) : TransferCurve::power(g);
+    if (end != cs.c_str() + 5 && *end == '\0') return curve_of_gamma(g);
   }
   return std::nullopt;
 }
@@ -69,11 +75,7 @@ std::optional<TransferCurve> declared_transfer(const OIIO::ImageSpec& spec) {
 // What a PNG's own chunks say (PNG: sRGB and iCCP take precedence over gAMA).
 std::optional<TransferCurve> declared_transfer(const PngColourChunks& png) {
   if (png.srgb || png.icc) return Transfer::SRGB;
-  if (png.gamma) {
-    const double g = 1 / *png.gamma;
-    if (std::abs(g - 1) < 0.01) return Transfer::Linear;
-    if (g >= 0.2 && g <= 5) return TransferCurve::power(g);
-  }
+  if (png.gamma) return curve_of_gamma(1 / *png.gamma);
   return std::nullopt;
 }
 
@@ -237,8 +239,11 @@ void remove_quietly(const std::filesystem::path& path) {
 // --- transfer functions --------------------------------------------------------------------------
 
 TransferCurve TransferCurve::power(double gamma) {
-  if (!(gamma >= 0.2 && gamma <= 5))
-    throw Error("transfer curve gamma:" + std::to_string(gamma) + " is outside 0.2..5");
+  if (!(gamma >= 0.2 && gamma <= 5)) {
+    std::array<char, 64> text{};
+    std::snprintf(text.data(), text.size(), "transfer curve gamma:%g is outside 0.2..5", gamma);
+    throw Error(text.data());
+  }
   TransferCurve c(Transfer::Gamma);
   c.gamma = gamma;
   return c;
