@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
   struct Variant {
     std::string name;
     float decimate;
-    bool refine_corners, refine_h, opencv, true_h = false;
+    bool refine_corners, refine_h, opencv, true_h = false, edge_shift = true;
   };
   const std::vector<Variant> variants = {
       {"baseline: apriltag dec 1 + OpenCV findHomography", 1, false, false, true},
@@ -67,7 +67,8 @@ int main(int argc, char** argv) {
       {"apriltag dec 2 corners + DLT", 2, false, false, false},
       {"apriltag dec 4 corners + DLT", 4, false, false, false},
       {"dec 4 + edge-refined corners + DLT", 4, true, false, false},
-      {"dec 4 + edge-refined corners + Ceres (btfkit)", 4, true, true, false},
+      {"dec 4 + edge-refined corners + Ceres, no edge-shift estimate", 4, true, true, false, false, false},
+      {"dec 4 + edge-refined corners + Ceres with edge shifts (btfkit)", 4, true, true, false},
       {"ground-truth homography (the resampling floor)", 4, true, true, false, true},
   };
   std::printf("%zu frames of %s, %dx%d\n\n", s.frames.size(), argv[1], cam.width, cam.height);
@@ -77,6 +78,7 @@ int main(int argc, char** argv) {
     o.detector.decimate = v.decimate;
     o.refine_corners = v.refine_corners;
     o.refine_homography = v.refine_h;
+    o.estimate_edge_shift = v.edge_shift;
     o.max_rms_px = 1e9;  // measure everything, judge nothing
     Rectifier rect(s.board, cam, frame, o);
     Row row;

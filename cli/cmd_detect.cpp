@@ -49,6 +49,7 @@ json report_json(const std::string& image, const std::string& decoded, const rec
       j["used"] = t.used;
       j["note"] = t.note;
       j["residual_px"] = t.used ? json(t.residual_px) : json(nullptr);
+      j["edge_shift_px"] = t.edge_shift_px ? json(*t.edge_shift_px) : json(nullptr);
     } else {
       j["line_rms_px"] = t.line_rms_px;
     }
@@ -63,6 +64,8 @@ json report_json(const std::string& image, const std::string& decoded, const rec
                     {"missing", r.missing},
                     {"rms_px", r.quality.rms_px},
                     {"rms_dlt_px", r.quality.rms_dlt_px},
+                    {"edge_shift_px", r.quality.edge_shift_px},
+                    {"edge_shift_range_px", r.quality.edge_shift_range_px},
                     {"homography", r.homography ? json_mat3(*r.homography) : json(nullptr)}};
   return out;
 }
@@ -73,8 +76,8 @@ void print_report(const std::string& image, const std::string& decoded, const re
   if (r.with_board) {
     std::printf("; rectify would %s it", r.quality.accepted ? "accept" : "reject");
     if (r.quality.accepted)
-      std::printf(" (%d tags used, corner RMS %.4f px after refinement, %.4f px by DLT)", r.quality.tags_used,
-                  r.quality.rms_px, r.quality.rms_dlt_px);
+      std::printf(" (%d tags used, corner RMS %.4f px after refinement, %.4f px by DLT; edge shift median %+.3f px)",
+                  r.quality.tags_used, r.quality.rms_px, r.quality.rms_dlt_px, r.quality.edge_shift_px);
     else
       std::printf(": %s", r.quality.reason.c_str());
   }
@@ -84,14 +87,22 @@ void print_report(const std::string& image, const std::string& decoded, const re
                 r.family.c_str());
     return;
   }
-  std::printf("  %4s %4s %7s  %-20s %-20s %s\n", "id", "bits", "margin", "first corner (det.)", "refined", r.with_board ? "max residual / note" : "line RMS");
+  std::printf("  %4s %4s %7s  %-20s %-20s %s\n", "id", "bits", "margin", "first corner (det.)", "refined",
+              r.with_board ? "max residual, edge shift / note" : "line RMS");
   for (const auto& t : r.tags) {
     char det[32], ref[32] = "-";
     std::snprintf(det, sizeof det, "(%.2f, %.2f)", t.detector_px[0].x(), t.detector_px[0].y());
     if (t.refined_px) std::snprintf(ref, sizeof ref, "(%.3f, %.3f)", (*t.refined_px)[0].x(), (*t.refined_px)[0].y());
     std::string last;
     if (r.with_board)
-      last = t.used ? std::to_string(*std::max_element(t.residual_px.begin(), t.residual_px.end())).substr(0, 6) + " px" : t.note;
+      if (t.used) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.4f px, %+.3f px", *std::max_element(t.residual_px.begin(), t.residual_px.end()),
+                      t.edge_shift_px.value_or(0.0));
+        last = buf;
+      } else {
+        last = t.note;
+      }
     else
       last = t.refined_px ? std::to_string(t.line_rms_px).substr(0, 6) + " px" : "edges not measured";
     std::printf("  %4d %4d %7.1f  %-20s %-20s %s%s\n", t.id, t.hamming, t.decision_margin, det, ref, last.c_str(),

@@ -33,7 +33,7 @@ json options_json(const rectify::RectifyOptions& o) {
           {"sharpening", o.detector.sharpening}, {"max_hamming", o.detector.max_hamming},
           {"min_decision_margin", o.detector.min_decision_margin},
           {"refine_corners", o.refine_corners}, {"refine_homography", o.refine_homography},
-          {"measure_pose", o.measure_pose},
+          {"measure_pose", o.measure_pose}, {"estimate_edge_shift", o.estimate_edge_shift},
           {"huber_sigmas", o.refine.huber_sigmas}, {"outlier_threshold_px", o.outlier_threshold_px},
           {"min_tags", o.min_tags}, {"max_rms_px", o.max_rms_px},
           {"min_inside_fraction", o.min_inside_fraction}, {"saturation", o.warp.saturation}};
@@ -60,10 +60,11 @@ double max_of(const std::vector<double>& v) { return v.empty() ? NAN : *std::max
 void print_summary(const rectify::BatchSummary& s, const fs::path& out, const rectify::RectifiedSetHeader& header,
                    bool truth, double max_deviation_deg) {
   const size_t board_tags = header.board.tags.size();
-  std::vector<double> rms, rms_dlt, h_err, c_err, psnr, used, deviation, v_err, v_err_nominal;
+  std::vector<double> rms, rms_dlt, shift, h_err, c_err, psnr, used, deviation, v_err, v_err_nominal;
   for (const auto& r : s.records) {
     if (!r.accepted) continue;
     rms.push_back(r.quality.rms_px);
+    if (r.quality.edge_shift_px != 0) shift.push_back(r.quality.edge_shift_px);
     rms_dlt.push_back(r.quality.rms_dlt_px);
     used.push_back(r.quality.tags_used);
     if (const auto d = r.view_deviation_deg()) deviation.push_back(*d);
@@ -105,6 +106,13 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, const re
     std::printf("  corner RMS      median %.4f px after refinement (DLT alone %.4f px), max %.4f px\n",
                 median(rms), median(rms_dlt), *std::max_element(rms.begin(), rms.end()));
     std::printf("  tags used       median %.0f of %zu\n", median(used), board_tags);
+  }
+  if (!shift.empty()) {
+    const auto [lo, hi] = std::minmax_element(shift.begin(), shift.end());
+    std::printf("  edge shift      median %+.3f px (%+.3f to %+.3f), taken out of the corners", median(shift), *lo, *hi);
+    // Beyond a few hundredths of a pixel: the photos' tone curve is not the one they were decoded with.
+    if (std::abs(median(shift)) > 0.03) std::printf(": is --transfer right? (or defocus)");
+    std::printf("\n");
   }
   if (truth && !h_err.empty()) {
     std::printf("  vs ground truth homography error median %.4f px (max %.4f), corner error median %.4f px, ",
@@ -184,6 +192,7 @@ json summary_json(const rectify::BatchSummary& s, const fs::path& out, double ma
     json j = {{"index", r.index}, {"source", r.source}, {"camera", r.camera.empty() ? json(nullptr) : json(r.camera)},
               {"verdict", r.accepted ? "accepted" : "rejected"},
               {"reason", r.reason}, {"tags_used", r.quality.tags_used}, {"rms_px", r.quality.rms_px},
+              {"edge_shift_px", r.quality.edge_shift_px},
               {"rms_dlt_px", r.quality.rms_dlt_px}, {"texture", r.texture},
               {"view_dir", dir ? json_vec3(*dir) : json(nullptr)},
               {"view_dir_source", r.pose ? json("measured") : dir ? json("nominal") : json(nullptr)},
@@ -220,7 +229,8 @@ Command add_rectify_command(CLI::App& app) {
     std::string session, images, board, camera, out, format = "exr", transfer = "auto";
     double texels_per_mm = 0, max_view_deviation = 2, max_frame_deviation = 0.5;
     int size = 0, threads = 0;
-    bool force = false, json = false, quiet = false, no_refine = false, no_dark = false, per_frame = false;
+    bool force = false, json = false, quiet = false, no_refine = false, no_edge_shift = false, no_dark = false,
+         per_frame = false;
     rectify::RectifyOptions r;
     std::string radiometry;
     double gain = 0, read_noise = 0, black_level = 0, white_level = 1;
@@ -263,6 +273,9 @@ Command add_rectify_command(CLI::App& app) {
   sub->add_option("--min-inside", o->r.min_inside_fraction, "Less of the texture inside the photo: rejected (default 0.5)")
       ->check(CLI::Range(0.0, 1.0));
   sub->add_flag("--no-refine", o->no_refine, "Use the detector's corners and DLT only (for comparison)");
+  sub->add_flag("--no-edge-shift", o->no_edge_shift,
+                "Do not estimate the photos' edge shift (the bias of an unknown tone curve) with the homography "
+                "(for comparison)");
   sub->add_flag("--per-frame", o->per_frame,
                 "Register every frame on its own (default for a session: once per view, from all its frames, so "
                 "texels line up and dark frames are kept)");
@@ -337,6 +350,7 @@ Command add_rectify_command(CLI::App& app) {
             header.texture = {*sample, tpm};
             header.texture_format = o->format;
             if (o->no_refine) o->r.refine_corners = o->r.refine_homography = false;
+            if (o->no_edge_shift) o->r.estimate_edge_shift = false;
             const nlohmann::json camera_file = header.options.value("camera_file", nlohmann::json());
             header.options = options_json(o->r);
             if (!camera_file.is_null()) header.options["camera_file"] = camera_file;

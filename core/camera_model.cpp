@@ -125,13 +125,17 @@ Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& undistorted) const {
 }
 
 Eigen::Vector2d CameraModel::undistort(const Eigen::Vector2d& distorted) const {
+  // Distortion is a small perturbation of the identity, so the distorted point is a good start.
+  return undistort(distorted, distorted);
+}
+
+Eigen::Vector2d CameraModel::undistort(const Eigen::Vector2d& distorted, const Eigen::Vector2d& start) const {
   if (!distorted.allFinite()) throw Error("undistort: point is not finite");
   if (distortion.is_zero()) return distorted;
   constexpr int kMaxIterations = 50;
   // Absolute in normalised coordinates (which are O(1) over an image), relative beyond that.
   const double tolerance = 1e-14 * std::max(1.0, distorted.norm());
-  // Distortion is a small perturbation of the identity, so the distorted point is a good start.
-  Eigen::Vector2d u = distorted;
+  Eigen::Vector2d u = start.allFinite() ? start : distorted;
   Eigen::Matrix2d jacobian;
   bool converged = false;
   for (int i = 0; i < kMaxIterations && !converged; ++i) {

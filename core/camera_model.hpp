@@ -50,6 +50,9 @@ struct CameraModel {
   // Inverse of distort, by Newton iteration on the 2x2 Jacobian (converges to 1e-12 for any
   // distortion that is monotone over the image). Throws btfkit::Error if it does not converge.
   Eigen::Vector2d undistort(const Eigen::Vector2d& distorted) const;
+  // The same from a starting point near the answer (a neighbour's undistorted point moved by the
+  // difference of the distorted ones): Newton needs one or two steps instead of four.
+  Eigen::Vector2d undistort(const Eigen::Vector2d& distorted, const Eigen::Vector2d& start) const;
 
   // Camera-frame point -> distorted pixel. The point must be in front of the camera (z > 0).
   Eigen::Vector2d project(const Eigen::Vector3d& p_camera) const;

@@ -56,25 +56,49 @@ std::optional<double> fit_edge(const std::vector<double>& s, const std::vector<d
   double a = v.front(), b = v.back() - v.front(), e = 0, w = 0.5;
   // A flat profile, relative to its level: a merged HDR photo's values are radiance per microsecond.
   if (!(std::abs(b) > 1e-6 * std::max(std::abs(v.front()), std::abs(v.back())))) return std::nullopt;
+  // Start where the profile crosses half way, with the width its steepest step implies (the
+  // logistic's slope at its centre is b / 4w): Gauss-Newton then takes about three iterations.
+  double steepest = 0;
+  for (size_t k = 0; k + 1 < n; ++k) {
+    const double rise = (v[k + 1] - v[k]) / (s[k + 1] - s[k]) / b;  // positive along the step
+    if (rise > steepest) {
+      steepest = rise;
+      const double f = (a + 0.5 * b - v[k]) / (v[k + 1] - v[k]);
+      e = s[k] + std::clamp(f, 0.0, 1.0) * (s[k + 1] - s[k]);
+    }
+  }
+  if (steepest > 0) w = std::clamp(0.25 / steepest, 0.1, range);
   for (int it = 0; it < 8; ++it) {
-    Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
-    Eigen::Vector4d Jtr = Eigen::Vector4d::Zero();
+    // The normal equations summed by hand: the 10 distinct entries of J^T J (Eigen's generic
+    // rank update of a 4 x 4 was a third of the whole refinement's time).
+    double A[4][4] = {}, g[4] = {};
+    const double inv_w = 1 / w;
     for (size_t k = 0; k < n; ++k) {
-      const double z = (s[k] - e) / w;
+      const double z = (s[k] - e) * inv_w;
       const double l = 1 / (1 + std::exp(-z));
       const double dl = l * (1 - l);
       const double r = a + b * l - v[k];
-      const Eigen::Vector4d J(1, l, -b * dl / w, -b * dl * z / w);
-      JtJ.selfadjointView<Eigen::Lower>().rankUpdate(J);
-      Jtr += J * r;
+      const double de = -b * dl * inv_w;
+      const double J[4] = {1, l, de, de * z};
+      for (int i = 0; i < 4; ++i) {
+        g[i] += J[i] * r;
+        for (int j = 0; j <= i; ++j) A[i][j] += J[i] * J[j];
+      }
     }
-    JtJ = JtJ.selfadjointView<Eigen::Lower>();
+    Eigen::Matrix4d JtJ;
+    Eigen::Vector4d Jtr;
+    for (int i = 0; i < 4; ++i) {
+      Jtr(i) = g[i];
+      for (int j = 0; j <= i; ++j) JtJ(i, j) = JtJ(j, i) = A[i][j];
+    }
     JtJ.diagonal() *= 1.0 + 1e-6;
     const Eigen::Vector4d step = JtJ.ldlt().solve(-Jtr);
     if (!step.allFinite()) return std::nullopt;
     a += step(0), b += step(1), e += step(2), w += step(3);
     w = std::clamp(w, 0.1, range);
-    if (std::abs(step(2)) < 1e-4) break;  // 1e-4 px: far below the scatter of edge points
+    // Gauss-Newton converges quadratically here: after a step under 1e-3 px what is left is
+    // about 1e-6 px, far below the scatter of edge points.
+    if (std::abs(step(2)) < 1e-3) break;
   }
   if (!std::isfinite(e) || std::abs(e) > 0.5 * range) return std::nullopt;
   return e;
@@ -85,31 +109,40 @@ struct Line {  // n . p = d, |n| = 1
   double d;
 };
 
-// Total least squares line through points, one pass of outlier rejection at 3 robust sigmas.
-std::optional<Line> fit_line(std::vector<Vector2d> pts, double& rms) {
+// Total least squares line through points.
+Line tls_line(const std::vector<Vector2d>& pts) {
+  Vector2d mean = Vector2d::Zero();
+  for (const auto& p : pts) mean += p;
+  mean /= double(pts.size());
+  Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+  for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
+  const Vector2d n = es.eigenvectors().col(0);
+  return {n, n.dot(mean)};
+}
+
+// The line through `pts` after one pass of outlier rejection at 3 robust sigmas; `kept` receives
+// the indices of the points it was fitted to, `rms` their RMS distance from it.
+std::optional<Line> fit_line(const std::vector<Vector2d>& pts, std::vector<size_t>& kept, double& rms) {
+  kept.resize(pts.size());
+  for (size_t k = 0; k < pts.size(); ++k) kept[k] = k;
   for (int pass = 0; pass < 2; ++pass) {
-    if (pts.size() < 5) return std::nullopt;
-    Vector2d mean = Vector2d::Zero();
-    for (const auto& p : pts) mean += p;
-    mean /= double(pts.size());
-    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
-    for (const auto& p : pts) C += (p - mean) * (p - mean).transpose();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
-    const Vector2d n = es.eigenvectors().col(0);
-    const Line line{n, n.dot(mean)};
+    if (kept.size() < 5) return std::nullopt;
+    std::vector<Vector2d> used;
+    for (size_t k : kept) used.push_back(pts[k]);
+    const Line line = tls_line(used);
     std::vector<double> dist;
-    for (const auto& p : pts) dist.push_back(std::abs(n.dot(p) - line.d));
     double sq = 0;
-    for (double d : dist) sq += d * d;
+    for (const auto& p : used) dist.push_back(std::abs(line.n.dot(p) - line.d)), sq += dist.back() * dist.back();
     rms = std::sqrt(sq / double(dist.size()));
     if (pass == 1) return line;
     std::vector<double> sorted = dist;
     std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
     const double limit = std::max(3 * 1.4826 * sorted[sorted.size() / 2], 0.02);
-    std::vector<Vector2d> kept;
-    for (size_t k = 0; k < pts.size(); ++k)
-      if (dist[k] <= limit) kept.push_back(pts[k]);
-    pts.swap(kept);
+    std::vector<size_t> inliers;
+    for (size_t k = 0; k < kept.size(); ++k)
+      if (dist[k] <= limit) inliers.push_back(kept[k]);
+    kept.swap(inliers);
   }
   return std::nullopt;
 }
@@ -128,6 +161,15 @@ Vector2d undistort_pixel(const CameraModel* camera, const Vector2d& px) {
   return camera->pixel_from_normalized(camera->undistort(camera->normalized_from_pixel(px)));
 }
 
+namespace {
+// undistort_pixel from `start_px`, an undistorted pixel near the answer.
+Vector2d undistort_pixel_near(const CameraModel* camera, const Vector2d& px, const Vector2d& start_px) {
+  if (!camera || camera->distortion.is_zero()) return px;
+  return camera->pixel_from_normalized(
+      camera->undistort(camera->normalized_from_pixel(px), camera->normalized_from_pixel(start_px)));
+}
+}  // namespace
+
 Vector2d distort_pixel(const CameraModel* camera, const Vector2d& px) {
   if (!camera || camera->distortion.is_zero()) return px;
   return camera->pixel_from_normalized(camera->distort(camera->normalized_from_pixel(px)));
@@ -139,17 +181,22 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
   static const double tag[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
   std::array<Vector2d, 4> corners = start;
   RefinedTag out;
+  std::vector<double> s, v;  // one profile: positions along the normal, values
   for (int iteration = 0; iteration < o.iterations; ++iteration) {
     const Eigen::Matrix3d H = square_to_quad(corners);
-    std::array<Line, 4> lines;
+    const bool last = iteration + 1 == o.iterations;  // edge shifts are measured on the final edges
+    std::array<Line, 4> lines, shifted_lines;
     out.edge_points = 0;
     double rms_sum = 0;
     for (int e = 0; e < 4; ++e) {
       const Vector2d t0(tag[e][0], tag[e][1]), t1(tag[(e + 1) % 4][0], tag[(e + 1) % 4][1]);
       const Vector2d mid = 0.5 * (t0 + t1);  // also the outward normal in tag coordinates
-      std::vector<Vector2d> edge_points;
-      for (int k = 0; k < o.points_per_edge; ++k) {
-        const double f = o.edge_margin + (1 - 2 * o.edge_margin) * (k + 0.5) / o.points_per_edge;
+      std::vector<Vector2d> edge_points, shifted_points;  // the latter 1 px further out
+      Vector2d previous_px(NAN, NAN);                     // the last edge point, distorted
+      // Earlier passes only bring the profiles onto the edges: a third of the points does that.
+      const int points = last ? o.points_per_edge : std::max(8, o.points_per_edge / 3);
+      for (int k = 0; k < points; ++k) {
+        const double f = o.edge_margin + (1 - 2 * o.edge_margin) * (k + 0.5) / points;
         const Vector2d q = t0 + f * (t1 - t0);
         const Vector2d p = apply(H, q);
         // One cell outwards: the black border is one cell wide inside, the white one outside.
@@ -179,19 +226,32 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
         if (steepest <= 0) continue;
         const Vector2d c = p + centre * n;
         const int samples = std::max(12, int(std::ceil(2 * range / 0.3)));
-        std::vector<double> s(size_t(samples + 1)), v(size_t(samples + 1));
+        s.resize(size_t(samples + 1));
+        v.resize(size_t(samples + 1));
         for (int m = 0; m <= samples; ++m) {
           s[size_t(m)] = -range + 2 * range * m / samples;
           const Vector2d x = c + s[size_t(m)] * n;
           v[size_t(m)] = sample(grey, x.x(), x.y());
         }
         const auto edge = fit_edge(s, v, range);
-        if (edge) edge_points.push_back(undistort_pixel(camera, c + *edge * n));
+        if (!edge) continue;
+        // Undistorted from the previous edge point's displacement (the lens changes slowly).
+        const Vector2d px = c + *edge * n;
+        const Vector2d guess = edge_points.empty() ? px : edge_points.back() + (px - previous_px);
+        edge_points.push_back(undistort_pixel_near(camera, px, guess));
+        previous_px = px;
+        if (last) shifted_points.push_back(undistort_pixel_near(camera, px + n, edge_points.back() + n));
       }
       double rms = 0;
-      const auto line = fit_line(edge_points, rms);
+      std::vector<size_t> kept;
+      const auto line = fit_line(edge_points, kept, rms);
       if (!line) return std::nullopt;
       lines[size_t(e)] = *line;
+      if (last) {
+        std::vector<Vector2d> shifted;
+        for (size_t k : kept) shifted.push_back(shifted_points[k]);
+        shifted_lines[size_t(e)] = tls_line(shifted);
+      }
       out.edge_points += int(edge_points.size());
       rms_sum += rms * rms;
     }
@@ -202,6 +262,10 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
       if (!c) return std::nullopt;
       out.corners_undistorted[size_t(k)] = *c;
       out.corners[size_t(k)] = distort_pixel(camera, *c);
+      if (!last) continue;
+      const auto shifted = intersect(shifted_lines[size_t((k + 3) % 4)], shifted_lines[size_t(k)]);
+      if (!shifted) return std::nullopt;
+      out.edge_shift_px[size_t(k)] = distort_pixel(camera, *shifted) - out.corners[size_t(k)];
     }
     corners = out.corners;
   }

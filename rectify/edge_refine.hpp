@@ -24,6 +24,10 @@ struct EdgeRefineOptions {
 struct RefinedTag {
   std::array<Eigen::Vector2d, 4> corners;              // distorted pixels (centre convention)
   std::array<Eigen::Vector2d, 4> corners_undistorted;  // undistorted pixels (K applied)
+  // How each corner moves (distorted px) when all four border edges lie 1 px further out along
+  // their profiles: the shape of the bias that an unknown tone curve or defocus gives every
+  // dark-to-light edge (estimated per photo with the homography: rectify/homography.hpp).
+  std::array<Eigen::Vector2d, 4> edge_shift_px;
   int edge_points = 0;       // profiles that gave an edge, over all four edges
   double line_rms_px = 0;    // RMS distance of edge points from their fitted lines
 };

@@ -3,6 +3,7 @@
 // consensus that drops wrongly identified tags, and a Ceres refinement of the one-sided
 // reprojection error in the (distorted) image. The board's coordinates are exact, so all the
 // error is in the image, where it is measured.
+#include <map>
 #include <vector>
 
 #include <Eigen/Core>
@@ -17,6 +18,9 @@ struct Correspondence {
   Eigen::Vector2d pixel_undistorted;  // the same, undistorted (equal without a camera model)
   int tag_id = 0;
   double sigma_px = 1;  // expected measurement error: scales the robust loss per point
+  // How `pixel` moves when every border edge of its tag lies 1 px further out
+  // (RefinedTag::edge_shift_px); zero where the corners were not edge-refined.
+  Eigen::Vector2d edge_shift_px = Eigen::Vector2d::Zero();
 };
 
 // Normalised DLT (Hartley): board mm -> undistorted pixels, H(2,2) = 1. `condition`, if given,
@@ -47,5 +51,19 @@ struct HomographyRefineOptions {
 // whitened distances in the distorted image. Returns H with H(2,2) = 1.
 Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H, const std::vector<Correspondence>& c,
                                   const CameraModel* camera, const HomographyRefineOptions& o = {});
+
+// refine_homography with one more unknown per tag: the signed distance by which its measured
+// border edges lie outside the true ones (px, positive outward). A tone curve that the decoding
+// did not undo moves every dark-to-light edge towards one side, by an amount that depends on the
+// edge's blur and levels (so on the light and the depth across a tilted board, hence per tag);
+// that grows or shrinks each tag about its own centre, which a homography cannot absorb, so with
+// two or more tags the shifts are separable from H. A corner's residual is
+// project(X) + shift(tag) * edge_shift_px - pixel.
+struct EdgeShiftFit {
+  Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
+  std::map<int, double> tag_shift_px;  // by tag id
+};
+EdgeShiftFit refine_homography_and_edge_shift(const Eigen::Matrix3d& H, const std::vector<Correspondence>& c,
+                                              const CameraModel* camera, const HomographyRefineOptions& o = {});
 
 }  // namespace btfkit::rectify

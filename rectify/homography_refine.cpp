@@ -2,6 +2,8 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <map>
+
 #include "core/error.hpp"
 #include "rectify/homography.hpp"
 #include "rectify/pose.hpp"
@@ -22,22 +24,22 @@ void normalized_to_pixel(const CameraModel& camera, const T& x, const T& y, T& u
 }
 
 // Residual of one board point: its projection through H (8 parameters, H(2,2) = 1) and the lens
-// distortion, minus the measured distorted pixel.
+// distortion, moved by the edge shift (1 parameter), minus the measured distorted pixel.
 struct ReprojectionCost {
-  Eigen::Vector2d board, pixel;
+  Eigen::Vector2d board, pixel, edge_shift;
   double inv_sigma;
   const CameraModel* camera;
 
   template <typename T>
-  bool operator()(const T* h, T* r) const {
+  bool operator()(const T* h, const T* shift, T* r) const {
     const T X(board.x()), Y(board.y());
     const T w = h[6] * X + h[7] * Y + T(1);
     T u = (h[0] * X + h[1] * Y + h[2]) / w;
     T v = (h[3] * X + h[4] * Y + h[5]) / w;
     if (camera && !camera->distortion.is_zero())
       normalized_to_pixel(*camera, (u - T(camera->cx)) / T(camera->fx), (v - T(camera->cy)) / T(camera->fy), u, v);
-    r[0] = (u - T(pixel.x())) * T(inv_sigma);
-    r[1] = (v - T(pixel.y())) * T(inv_sigma);
+    r[0] = (u + shift[0] * T(edge_shift.x()) - T(pixel.x())) * T(inv_sigma);
+    r[1] = (v + shift[0] * T(edge_shift.y()) - T(pixel.y())) * T(inv_sigma);
     return true;
   }
 };
@@ -65,7 +67,9 @@ struct PoseReprojectionCost {
 
 ceres::Solver::Options solver_options(int max_iterations) {
   ceres::Solver::Options options;
-  options.linear_solver_type = ceres::DENSE_QR;
+  // Small, well-conditioned problems (whitened residuals, at most a few dozen parameters): the
+  // normal equations are exact enough and several times faster than QR.
+  options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   options.max_num_iterations = max_iterations;
   options.function_tolerance = 1e-14;
   options.parameter_tolerance = 1e-14;
@@ -101,22 +105,40 @@ CameraPose refine_pose(const CameraPose& initial, const std::vector<Corresponden
   return p;
 }
 
-Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H0, const std::vector<Correspondence>& c,
-                                  const CameraModel* camera, const HomographyRefineOptions& o) {
+namespace {
+
+// The homography refinement, with one edge shift per tag as unknowns or all held at 0.
+EdgeShiftFit refine(const Eigen::Matrix3d& H0, const std::vector<Correspondence>& c, const CameraModel* camera,
+                    const HomographyRefineOptions& o, bool estimate_shifts) {
   if (c.size() < 4) throw Error("homography refinement: needs at least 4 correspondences");
   const Eigen::Matrix3d Hn = H0 / H0(2, 2);
   double h[8] = {Hn(0, 0), Hn(0, 1), Hn(0, 2), Hn(1, 0), Hn(1, 1), Hn(1, 2), Hn(2, 0), Hn(2, 1)};
+  EdgeShiftFit fit;
   ceres::Problem problem;
   for (const auto& k : c) {
-    auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 8>(
-        new ReprojectionCost{k.board_mm, k.pixel, 1 / k.sigma_px, camera});
-    problem.AddResidualBlock(cost, new ceres::HuberLoss(o.huber_sigmas), h);
+    auto* cost = new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 8, 1>(
+        new ReprojectionCost{k.board_mm, k.pixel, k.edge_shift_px, 1 / k.sigma_px, camera});
+    double* shift = &fit.tag_shift_px[k.tag_id];  // std::map: the address stays
+    problem.AddResidualBlock(cost, new ceres::HuberLoss(o.huber_sigmas), h, shift);
   }
+  if (!estimate_shifts)
+    for (auto& [id, shift] : fit.tag_shift_px) problem.SetParameterBlockConstant(&shift);
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options(o.max_iterations), &problem, &summary);
-  Eigen::Matrix3d H;
-  H << h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0;
-  return H;
+  fit.H << h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0;
+  return fit;
+}
+
+}  // namespace
+
+Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H0, const std::vector<Correspondence>& c,
+                                  const CameraModel* camera, const HomographyRefineOptions& o) {
+  return refine(H0, c, camera, o, false).H;
+}
+
+EdgeShiftFit refine_homography_and_edge_shift(const Eigen::Matrix3d& H0, const std::vector<Correspondence>& c,
+                                              const CameraModel* camera, const HomographyRefineOptions& o) {
+  return refine(H0, c, camera, o, true);
 }
 
 }  // namespace btfkit::rectify

@@ -107,6 +107,8 @@ void to_json(json& j, const RectifiedRecord& r) {
        {"rejected_tags", rejected},
        {"rms_dlt_px", q.rms_dlt_px},
        {"rms_px", q.rms_px},
+       {"edge_shift_px", q.edge_shift_px},
+       {"edge_shift_range_px", q.edge_shift_range_px},
        {"condition", q.condition},
        {"coverage", q.coverage},
        {"valid_fraction", q.valid_fraction},
@@ -161,6 +163,9 @@ void from_json(const json& j, RectifiedRecord& r) {
     q.rejected_tags.push_back({json_field<int>(t, "id", ctx), json_field<std::string>(t, "why", ctx)});
   q.rms_dlt_px = json_field<double>(j, "rms_dlt_px", ctx);
   q.rms_px = json_field<double>(j, "rms_px", ctx);
+  // Absent before 2026-12-17.
+  q.edge_shift_px = json_field_or<double>(j, "edge_shift_px", 0.0, ctx);
+  q.edge_shift_range_px = json_field_or<std::array<double, 2>>(j, "edge_shift_range_px", {0.0, 0.0}, ctx);
   q.condition = json_field<double>(j, "condition", ctx);
   q.coverage = json_field<double>(j, "coverage", ctx);
   q.valid_fraction = json_field<double>(j, "valid_fraction", ctx);

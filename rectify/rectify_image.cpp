@@ -65,15 +65,22 @@ float luminance_at(const Image& photo, size_t pixel) {
 }
 
 GreyU8 detector_input(const Image& photo, int threads, int step) {
+  return detector_input(photo, threads, step, {0, 0, photo.width, photo.height});
+}
+
+GreyU8 detector_input(const Image& photo, int threads, int step, const PixelBox& box) {
   step = std::max(1, step);
+  if (!(box.x0 >= 0 && box.y0 >= 0 && box.width > 0 && box.height > 0 && box.x0 + box.width <= photo.width &&
+        box.y0 + box.height <= photo.height))
+    throw Error("detector input: the region is not inside the photo");
   GreyU8 out;
-  out.width = (photo.width + step - 1) / step;
-  out.height = (photo.height + step - 1) / step;
-  // Luminance of the sampled pixels (one pass over the photo), then the 99.9th percentile of a
+  out.width = (box.width + step - 1) / step;
+  out.height = (box.height + step - 1) / step;
+  // Luminance of the sampled pixels (one pass over the region), then the 99.9th percentile of a
   // sparse subset of them sets the scale: a few specular or hot pixels do not.
   std::vector<float> lum(size_t(out.width) * out.height);
   parallel_for(size_t(out.height), threads, [&](size_t y) {
-    const size_t src = y * size_t(step) * size_t(photo.width);
+    const size_t src = (size_t(box.y0) + y * size_t(step)) * size_t(photo.width) + size_t(box.x0);
     float* dst = &lum[y * size_t(out.width)];
     for (int x = 0; x < out.width; ++x) dst[x] = luminance_at(photo, src + size_t(x) * size_t(step));
   });
@@ -108,16 +115,72 @@ std::vector<TagDetection> BoardCornerFinder::detect_board_tags(const Image& phot
     for (auto& d : found)
       for (auto& c : d.corners) c *= double(step);
     if (known(found) == board_tags) return found;
+    // Board tags missing: where the tags found put them. Those outside the photo are not looked
+    // for again, the others in a small window each at full resolution: a board partly out of the
+    // frame, or a few tags too small for the decimated look, then cost milliseconds, not seconds.
+    if (look_where_missing(photo, found)) return found;
   }
   // apriltag 3.3.0 misses some tags at quad_decimate > 1 (axis-aligned ones especially): when
-  // board tags are missing, look at full resolution, halving the decimation down to 1.
+  // board tags are missing, look at full resolution, halving the decimation down to 1, until the
+  // tags found predict where the others are.
   const GreyU8 full = detector_input(photo, threads, 1);
   for (float dec = decimate; dec >= 1; dec /= 2) {
     std::vector<TagDetection> finer = detector_.detect(full, dec);
     if (known(finer) > known(found)) found.swap(finer);
     if (known(found) == board_tags || dec == 1) break;
+    if (look_where_missing(photo, found)) break;
   }
   return found;
+}
+
+bool BoardCornerFinder::look_where_missing(const Image& photo, std::vector<TagDetection>& found) {
+  // Rounds: the tags found predict the missing ones; what the windows find sharpens the next
+  // prediction (two tags seen obliquely extrapolate poorly along the ring).
+  for (int round = 0; round < 3; ++round) {
+    // The tags found, once each, as correspondences of their detector corners (distorted
+    // pixels: a window's margin covers the lens).
+    std::map<int, int> seen;
+    for (const auto& d : found) ++seen[d.id];
+    std::vector<Correspondence> corr;
+    for (const auto& d : found)
+      if (const BoardTag* tag = board_.find_tag(d.id); tag && seen[d.id] == 1 && detector_.accept(d))
+        for (int k = 0; k < 4; ++k)
+          corr.push_back({tag->corners_mm[size_t(k)], d.corners[size_t(k)], d.corners[size_t(k)], d.id});
+    if (corr.size() < 8) return round > 0;  // fewer than two tags: no prediction
+    const RobustFit fit = fit_homography_robust(corr, 3 * options_.detector.decimate);
+    if (fit.inlier_tags.size() < 2) return round > 0;
+    bool added = false;
+    for (const BoardTag& tag : board_.tags) {
+      if (seen.count(tag.id)) continue;
+      double lo_x = 1e300, lo_y = 1e300, hi_x = -1e300, hi_y = -1e300;
+      for (const Vector2d& mm : tag.corners_mm) {
+        const Eigen::Vector3d p = fit.H * Eigen::Vector3d(mm.x(), mm.y(), 1);
+        const Vector2d px = p.z() > 0 ? Vector2d(p.head<2>() / p.z()) : Vector2d(-1, -1);  // behind: not in the photo
+        lo_x = std::min(lo_x, px.x()), hi_x = std::max(hi_x, px.x());
+        lo_y = std::min(lo_y, px.y()), hi_y = std::max(hi_y, px.y());
+      }
+      // Not wholly inside the photo: its edges could not all be measured anyway.
+      if (!(lo_x >= 2 && lo_y >= 2 && hi_x <= photo.width - 3 && hi_y <= photo.height - 3)) continue;
+      const double size = std::max(hi_x - lo_x, hi_y - lo_y);
+      if (!(size >= 8)) continue;  // too small for the detector at any resolution
+      // A window around the prediction (its error: a few pixels of the decimated corners), at a
+      // resolution that keeps the tag 40+ px across: the detector costs about 60 ns per pixel.
+      const double margin = 0.25 * size + 4 * options_.detector.decimate;
+      const int x0 = std::max(0, int(lo_x - margin)), y0 = std::max(0, int(lo_y - margin));
+      const int x1 = std::min(photo.width, int(hi_x + margin) + 1), y1 = std::min(photo.height, int(hi_y + margin) + 1);
+      const int window_step = std::clamp(int(size / 40), 1, 3);
+      // Any missing board tag it shows counts (a poor prediction may frame a neighbour).
+      for (TagDetection d : detector_.detect(detector_input(photo, 1, window_step, {x0, y0, x1 - x0, y1 - y0}), 1.0f)) {
+        if (!board_.find_tag(d.id) || seen.count(d.id)) continue;
+        for (auto& c : d.corners) c = c * double(window_step) + Vector2d(x0, y0);
+        found.push_back(d);
+        seen[d.id] = 1;
+        added = true;
+      }
+    }
+    if (!added) break;
+  }
+  return true;
 }
 
 BoardCornerFinder::BoardCornerFinder(const Board& board, const RectifyOptions& options)
@@ -165,6 +228,8 @@ BoardCornerFinder::Found BoardCornerFinder::find(const Image& photo, const Camer
     std::array<Vector2d, 4> px = d.corners, px_u;
     for (int k = 0; k < 4; ++k) px_u[size_t(k)] = undistort_pixel(cam, px[size_t(k)]);
     double sigma = 0.1;  // the detector's corners scatter by about this (docs/rectify.md)
+    std::array<Vector2d, 4> shift;
+    shift.fill(Vector2d::Zero());
     if (options_.refine_corners) {
       const auto& refined = refined_tags[i];
       if (!refined) {
@@ -173,10 +238,11 @@ BoardCornerFinder::Found BoardCornerFinder::find(const Image& photo, const Camer
       }
       px = refined->corners;
       px_u = refined->corners_undistorted;
+      shift = refined->edge_shift_px;
       sigma = 0.02;  // edge-refined corners
     }
     for (int k = 0; k < 4; ++k)
-      out.corners.push_back({tag->corners_mm[size_t(k)], px[size_t(k)], px_u[size_t(k)], d.id, sigma});
+      out.corners.push_back({tag->corners_mm[size_t(k)], px[size_t(k)], px_u[size_t(k)], d.id, sigma, shift[size_t(k)]});
   }
   out.edges_s = seconds_since(t);
   return out;
@@ -240,7 +306,24 @@ RectifiedImage Rectifier::measure(const Image& photo, const CameraModel* cam) {
   }
   Eigen::Matrix3d H = fit_homography_dlt(used, &q.condition);
   q.rms_dlt_px = reprojection_rms(H, cam, used);
-  if (options_.refine_homography) H = refine_homography(H, used, cam, options_.refine);
+  if (options_.refine_homography && options_.refine_corners && options_.estimate_edge_shift) {
+    // The edge shift comes out of the corners, so that the pose, the residuals and a view's
+    // registration all see corners free of it.
+    const EdgeShiftFit shifted = refine_homography_and_edge_shift(H, used, cam, options_.refine);
+    H = shifted.H;
+    for (Correspondence& c : used) {
+      c.pixel -= shifted.tag_shift_px.at(c.tag_id) * c.edge_shift_px;
+      c.pixel_undistorted = undistort_pixel(cam, c.pixel);
+    }
+    out.tag_edge_shift_px = shifted.tag_shift_px;
+    std::vector<double> shifts;
+    for (const auto& [id, shift] : shifted.tag_shift_px) shifts.push_back(shift);
+    std::sort(shifts.begin(), shifts.end());
+    q.edge_shift_px = shifts[shifts.size() / 2];
+    q.edge_shift_range_px = {shifts.front(), shifts.back()};
+  } else if (options_.refine_homography) {
+    H = refine_homography(H, used, cam, options_.refine);
+  }
   q.rms_px = reprojection_rms(H, cam, used);
   out.homography = H;
   out.corners = used;

@@ -1,6 +1,8 @@
 #pragma once
 // One photo into the texture frame: detect the board's tags, measure their corners to sub-pixel
 // accuracy, fit and refine the homography, judge the result, warp.
+#include <array>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -27,6 +29,10 @@ struct RectifyOptions {
   bool predecimate = true;           // first look on our point-sampled image (fast; its corners
                                      // are coarse and need refine_corners)
   bool refine_homography = true;     // false: normalised DLT only
+  // With refine_corners and refine_homography: estimate each tag's edge shift with the homography
+  // (refine_homography_and_edge_shift) and take it out of its corners. An unknown tone curve
+  // biases every corner otherwise (docs/rectify.md, "Tone curves").
+  bool estimate_edge_shift = true;
   bool measure_pose = true;          // with a camera model: the board's pose (rectify/pose.hpp)
   double outlier_threshold_px = 3;   // tag consensus: all four corners within this
   int min_tags = 4;                  // fewer usable tags: rejected
@@ -48,6 +54,9 @@ struct ImageQuality {
   std::vector<TagNote> rejected_tags;
   double rms_dlt_px = 0;            // corner RMS, normalised DLT (distorted pixels)
   double rms_px = 0;                // corner RMS after refinement
+  double edge_shift_px = 0;         // median over the tags used of their estimated outward edge
+                                    // shift (px; 0: not estimated)
+  std::array<double, 2> edge_shift_range_px{0, 0};  // the smallest and largest tag's
   double condition = 0;             // of the normalised DLT system
   double coverage = 0;              // area of the used corners' hull / area of all tags' hull
   double valid_fraction = 0;        // of the texture: inside the photo and not clipped
@@ -61,7 +70,8 @@ struct StageTimes {
 struct RectifiedImage {
   ImageQuality quality;
   Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();  // board mm -> undistorted px
-  std::vector<Correspondence> corners;                       // the ones used
+  std::vector<Correspondence> corners;                       // the ones used (edge shift taken out)
+  std::map<int, double> tag_edge_shift_px;                   // by tag id, when estimated
   // With a camera model and a fitted homography: the board's pose (sample frame -> camera) from
   // the homography, refined over the corners used, and its corner RMS (distorted px).
   std::optional<CameraPose> pose;
@@ -92,6 +102,10 @@ class BoardCornerFinder {
   const Board& board() const { return board_; }
 
  private:
+  // After a decimated look that missed board tags: predicts every missing tag from those found
+  // and looks for it in a window around it (none when it falls outside the photo). False when
+  // too few tags were found to predict (then the whole photo is looked at again).
+  bool look_where_missing(const Image& photo, std::vector<TagDetection>& found);
   Board board_;
   RectifyOptions options_;
   TagDetector detector_;
@@ -130,5 +144,11 @@ float luminance_at(const Image& photo, size_t pixel);
 // tone curve: a blurred edge keeps its midpoint where the linear image has it), taking every
 // `step`-th pixel of every `step`-th row. Pixel (i, j) of the result is pixel (step i, step j).
 GreyU8 detector_input(const Image& photo, int threads = 1, int step = 1);
+// The same for a region of the photo only, scaled by the region's own percentile; pixel (i, j) of
+// the result is pixel (x0 + step i, y0 + step j).
+struct PixelBox {
+  int x0 = 0, y0 = 0, width = 0, height = 0;
+};
+GreyU8 detector_input(const Image& photo, int threads, int step, const PixelBox& box);
 
 }  // namespace btfkit::rectify

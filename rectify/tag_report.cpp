@@ -84,6 +84,7 @@ TagReport detect_tags(const Image& photo, const Board* board, const CameraModel*
         tag.residual_px[k] = (project_board_point(r.homography, camera, u->second[k]->board_mm) - px[k]).norm();
       }
       tag.refined_px = px;
+      if (const auto s = r.tag_edge_shift_px.find(tag.id); s != r.tag_edge_shift_px.end()) tag.edge_shift_px = s->second;
     } else {
       const auto n = notes.find(tag.id);
       tag.note = n != notes.end() ? n->second : !tag.on_board ? "not on the board" : "not used (" + r.quality.reason + ")";

@@ -37,6 +37,8 @@ struct DetectedTag {
   bool used = false;                            // in the homography
   std::string note;                             // why not used; empty when used
   std::array<double, 4> residual_px{};          // |projected - refined| per corner, when used
+  std::optional<double> edge_shift_px;          // its estimated outward edge shift, when used
+                                                // (taken out of refined_px)
 };
 
 struct TagReport {

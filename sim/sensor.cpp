@@ -18,6 +18,7 @@ void SensorConfig::validate() const {
   if (!(dark_current_e_per_s >= 0)) throw Error("sensor: dark_current_e_per_s must be >= 0");
   if (!(dark_current_spread >= 0 && dark_current_spread <= 3))
     throw Error("sensor: dark_current_spread must be in [0, 3] (log-normal sigma)");
+  tone_curve.validate();
 }
 
 std::vector<float> dark_current_pattern(const SensorConfig& s, size_t values, std::uint64_t pattern_seed) {
@@ -67,6 +68,10 @@ Image expose(const Image& radiance, const SensorConfig& s, std::uint64_t seed, s
       }
       // The black level comes before clipping, so noise below it survives (as in raw frames).
       out.pixels[k + m] = float(std::clamp(s.black_level + e * value_per_e, 0.0, 1.0));
+      if (s.tone_curve.kind != ToneCurve::Kind::Declared) {  // what `transfer` will encode into the curve
+        const float stored = float(s.tone_curve.encode(out.pixels[k + m]));
+        out.pixels[k + m] = s.transfer == Transfer::SRGB ? srgb_to_linear(stored) : stored;
+      }
     }
   }
   out.meta.exposure_s = s.exposure_us * 1e-6;

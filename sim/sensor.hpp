@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/image.hpp"
+#include "sim/tone_curve.hpp"
 
 namespace btfkit::sim {
 
@@ -19,7 +20,10 @@ struct SensorConfig {
   double e_per_radiance_s = 5e5;   // electrons per second per unit radiance (sensitivity)
   bool noise = true;               // shot and read noise on
   int bit_depth = 16;              // of stored frames: 8 or 16
-  Transfer transfer = Transfer::Linear;  // of stored frames: Linear or SRGB
+  Transfer transfer = Transfer::Linear;  // of stored frames: Linear or SRGB, as their files declare
+  // The curve the camera really applies (sim/tone_curve.hpp): Declared = exactly `transfer`;
+  // anything else is stored under `transfer`'s declaration, unannounced, as camera JPEGs are.
+  ToneCurve tone_curve;
   // Radiometric non-idealities of a raw sensor (all off by default):
   double black_level = 0;          // offset added to every value before clipping, full scale [0, 0.5)
   double dark_current_e_per_s = 0; // mean dark electrons per second per value (Poisson, like signal)
@@ -42,7 +46,8 @@ struct SensorConfig {
 // dark_current_spread, mean 1), a pure function of `pattern_seed`. Empty when the spread is 0.
 std::vector<float> dark_current_pattern(const SensorConfig& sensor, size_t values, std::uint64_t pattern_seed);
 
-// Noisy, clipped, linear frame values from a radiance image. Deterministic in `seed`.
+// Noisy, clipped frame values from a radiance image: linear, unless `tone_curve` is not Declared
+// (then the values that `transfer` encodes into the camera's curve). Deterministic in `seed`.
 // `dark_factors`: one factor per value (dark_current_pattern of the camera); empty = uniform.
 Image expose(const Image& radiance, const SensorConfig& sensor, std::uint64_t seed,
              std::span<const float> dark_factors = {});

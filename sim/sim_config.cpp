@@ -221,6 +221,7 @@ void to_json(json& j, const SimConfig& c) {
                    {"read_noise_e", s.read_noise_e}, {"e_per_radiance_s", s.e_per_radiance_s},
                    {"noise", s.noise}, {"bit_depth", s.bit_depth},
                    {"transfer", s.transfer == Transfer::SRGB ? "srgb" : "linear"},
+                   {"tone_curve", s.tone_curve.name()},
                    {"black_level", s.black_level}, {"dark_current_e_per_s", s.dark_current_e_per_s},
                    {"dark_current_spread", s.dark_current_spread}}},
        {"views", {{"count", c.views.count}, {"theta_max_deg", c.views.theta_max_deg},
@@ -326,6 +327,13 @@ void update_from_json(SimConfig& c, const json& j) {
     if (transfer != "linear" && transfer != "srgb")
       throw Error("sim config: sensor.transfer must be \"linear\" or \"srgb\"");
     s.transfer = transfer == "srgb" ? Transfer::SRGB : Transfer::Linear;
+    std::string tone_curve = s.tone_curve.name();
+    f.get("tone_curve", tone_curve);
+    try {
+      s.tone_curve = ToneCurve::parse(tone_curve);
+    } catch (const Error& e) {
+      throw Error(std::string("sim config: sensor.tone_curve: ") + e.what());
+    }
   }
   if (const json* vj = top.child("views")) {
     ConfigFields f(*vj, "views");

@@ -76,7 +76,9 @@ TEST_CASE("calibrate lights: a session's sphere photos give lights.json and a .l
     lp >> name >> x >> y >> z;
     CHECK(name == written["leds"][size_t(i)]["image"]);
     CHECK(std::abs(std::sqrt(x * x + y * y + z * z) - 1) < 1e-6);
-    CHECK(angle_deg(json::array({x, y, z}), written["leds"][size_t(i)]["direction"]) < 1e-6);
+    // Component by component: an angle from acos has a floor of about 1e-6 degrees.
+    const json& d = written["leds"][size_t(i)]["direction"];
+    CHECK(std::abs(x - d[0].get<double>()) + std::abs(y - d[1].get<double>()) + std::abs(z - d[2].get<double>()) < 1e-8);
   }
 
   // The summary a person reads.

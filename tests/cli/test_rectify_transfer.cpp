@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -102,13 +103,22 @@ TEST_CASE("rectify --images: 16-bit linear PNGs without colour information are l
   test::TempDir dir("rectify-transfer-16");
   make_photos(dir.path, 16);
   const Run automatic = rectify(dir.path, "auto", "");
-  check_all_accepted(automatic, 0.05);  // 0.030 px measured
+  check_all_accepted(automatic, 0.05);  // 0.036 px measured
+  std::ifstream records(dir.path / "auto" / "records.jsonl");
+  for (std::string line; std::getline(records, line);) {
+    const json r = json::parse(line);
+    CHECK(std::abs(r["edge_shift_px"].get<double>()) < 0.03);  // the right curve: no shift to speak of
+    CHECK(r["edge_shift_range_px"][0].get<double>() <= r["edge_shift_px"].get<double>());
+  }
   const Run linear = rectify(dir.path, "linear", "--transfer linear");
   CHECK(linear.errors_px == automatic.errors_px);  // the same decoding, the same result
   // The JSON says how each photo was decoded.
   const auto j = test::run_btfkit(rectify_photos(dir.path, "auto-json") + " --json -q", dir.path);
   REQUIRE(j.code == 0);
-  for (const auto& im : json::parse(j.out)["images"]) CHECK(im["decoded"] == "linear (more than 8 bits, nothing declared)");
+  for (const auto& im : json::parse(j.out)["images"]) {
+    CHECK(im["decoded"] == "linear (more than 8 bits, nothing declared)");
+    CHECK(std::abs(im["edge_shift_px"].get<double>()) < 0.03);  // the right curve: no shift to speak of
+  }
   std::printf("rectify --images, 16-bit linear PNGs without colour chunks, auto: homography error median %.4f px\n",
               test::median(automatic.errors_px));
 }
@@ -120,17 +130,30 @@ TEST_CASE("rectify --images: 8-bit linear PNGs without colour information need -
   check_all_accepted(linear, 0.05);  // 0.029 px measured
   const auto shown = test::run_btfkit(rectify_photos(dir.path, "shown") + " --transfer linear", dir.path);
   CHECK_THAT(shown.out, Contains("decoded         4 as linear (asked)"));
-  // By default 8-bit means sRGB, and the summary says so: the photos are decoded wrongly, and it
-  // shows in every corner.
-  const Run automatic = rectify(dir.path, "auto", "");
-  REQUIRE(automatic.result.code == 0);
+  // By default 8-bit means sRGB, and the summary says so: the photos are decoded wrongly. Every
+  // tag border then measures about a quarter of a pixel too far out; the edge-shift estimate takes
+  // that out of the corners, and the summary asks whether --transfer is right.
   const auto as_srgb = test::run_btfkit(rectify_photos(dir.path, "auto-shown"), dir.path);
   CHECK_THAT(as_srgb.out, Contains("decoded         4 as sRGB (8-bit, nothing declared)"));
-  if (automatic.accepted > 0) CHECK(test::median(automatic.errors_px) > 3 * test::median(linear.errors_px));
-  std::printf("rectify --images, 8-bit linear PNGs without colour chunks: --transfer linear %.4f px; decoded as sRGB: "
-              "%ld of 4 accepted%s\n",
-              test::median(linear.errors_px), automatic.accepted,
-              automatic.accepted ? (", median " + std::to_string(test::median(automatic.errors_px)) + " px").c_str() : "");
+  CHECK_THAT(as_srgb.out, Contains("edge shift      median +0.2") && Contains("is --transfer right?"));
+  CHECK_THAT(shown.out, !Contains("is --transfer right?"));
+  const Run automatic = rectify(dir.path, "auto", "");
+  check_all_accepted(automatic, 0.05);
+  std::ifstream records(dir.path / "auto" / "records.jsonl");
+  for (std::string line; std::getline(records, line);) {
+    const json r = json::parse(line);
+    CHECK(r["edge_shift_px"].get<double>() > 0.2);  // every tag measured too large
+    CHECK(r["edge_shift_range_px"][1].get<double>() >= r["edge_shift_px"].get<double>());
+  }
+  CHECK(test::median(automatic.errors_px) < 1.2 * test::median(linear.errors_px));
+  // Without the estimate the wrong curve shows in every corner.
+  const Run unestimated = rectify(dir.path, "auto-no-shift", "--no-edge-shift");
+  REQUIRE(unestimated.result.code == 0);
+  if (unestimated.accepted > 0) CHECK(test::median(unestimated.errors_px) > 3 * test::median(linear.errors_px));
+  std::printf("rectify --images, 8-bit linear PNGs without colour chunks: --transfer linear %.4f px; decoded as sRGB "
+              "%.4f px, without the edge-shift estimate %ld of 4 accepted%s\n",
+              test::median(linear.errors_px), test::median(automatic.errors_px), unestimated.accepted,
+              unestimated.accepted ? (", median " + std::to_string(test::median(unestimated.errors_px)) + " px").c_str() : "");
 }
 
 TEST_CASE("rectify --transfer: a bad curve or a session is a one-line error, nothing written", "[cli][rectify][transfer][errors]") {

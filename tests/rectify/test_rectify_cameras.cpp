@@ -95,7 +95,16 @@ TEST_CASE("cameras that differ: each frame with its own model is as accurate as 
   const BatchSummary single = one.rectify("r");
   const BatchSummary own = many.rectify("own");
   const BatchSummary shared = many.rectify("shared", many.session.header.cameras[0].model);
-  for (const auto* s : {&single, &own, &shared}) REQUIRE(s->accepted == 7);
+  for (const auto* s : {&single, &own, &shared}) {
+    std::string verdicts;
+    for (const auto& r : s->records) {
+      verdicts += r.source + ": " + (r.accepted ? "accepted" : r.reason) + ", " + std::to_string(r.quality.tags_detected) + " tags detected";
+      for (const auto& t : r.quality.rejected_tags) verdicts += "; tag " + std::to_string(t.id) + " " + t.why;
+      verdicts += "\n";
+    }
+    INFO(verdicts);
+    REQUIRE(s->accepted == 7);
+  }
 
   // Records name the camera that took them; the set holds every camera's model.
   for (const auto& r : own.records) {

@@ -1,6 +1,8 @@
 // The sensor model against its closed form: mean, shot plus read noise variance, clipping.
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <string>
 #include <vector>
 
 #include <catch2/catch.hpp>
@@ -133,4 +135,52 @@ TEST_CASE("dark current pattern: log-normal factors of the configured sigma and 
   s.dark_current_spread = 0;
   CHECK(dark_current_pattern(s, 10, 77).empty());
   CHECK_THROWS(expose(dark, s, 1, std::vector<float>(5, 1.0f)));
+}
+
+TEST_CASE("a tone curve the files do not declare: stored values follow the camera's curve", "[sim][sensor][tone]") {
+  // A ramp of radiance without noise: what the sensor makes linear, and the same with a curve.
+  Image ramp(256, 1, 1);
+  SensorConfig linear;
+  linear.noise = false;
+  for (int x = 0; x < ramp.width; ++x) ramp.pixels[size_t(x)] = float(x / 255.0 / linear.value_per_radiance());
+  const Image truth = expose(ramp, linear, 1);
+  auto srgb = [](double v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * std::pow(v, 1 / 2.4) - 0.055; };
+  const double pi = 3.141592653589793;
+  struct Case {
+    std::string name;
+    Transfer declared;
+    std::function<double(double)> stored;  // what the file's integer values encode, from linear
+  };
+  const std::vector<Case> cases = {
+      {"gamma:1.8", Transfer::SRGB, [](double v) { return std::pow(v, 1 / 1.8); }},
+      {"gamma:2.6", Transfer::Linear, [](double v) { return std::pow(v, 1 / 2.6); }},
+      {"linear", Transfer::SRGB, [](double v) { return v; }},
+      {"srgb", Transfer::Linear, srgb},
+      {"s-curve:0.4", Transfer::SRGB, [&](double v) { return srgb(v) - 0.4 * std::sin(2 * pi * srgb(v)) / (2 * pi); }},
+  };
+  for (const Case& c : cases) {
+    INFO(c.name);
+    SensorConfig s = linear;
+    s.transfer = c.declared;
+    s.tone_curve = ToneCurve::parse(c.name);
+    const Image out = expose(ramp, s, 1);
+    double worst = 0, previous = -1;
+    for (size_t k = 0; k < out.pixels.size(); ++k) {
+      // The writer encodes the values with the declared transfer: that must give the camera's curve.
+      const double written = c.declared == Transfer::SRGB ? linear_to_srgb(out.pixels[k]) : out.pixels[k];
+      worst = std::max(worst, std::abs(written - c.stored(truth.pixels[k])));
+      CHECK(written > previous);  // monotone
+      previous = written;
+    }
+    CHECK(worst < 2e-6);
+  }
+  CHECK(ToneCurve::parse("s-curve").contrast == 0.5);
+  CHECK(ToneCurve::parse("gamma:2.6").name() == "gamma:2.6");
+  CHECK_THROWS_WITH(ToneCurve::parse("gamma:x"), Catch::Contains("'x' is not a number"));
+  CHECK_THROWS_WITH(ToneCurve::parse("s-curve:1.5"), Catch::Contains("contrast must be in [0, 0.9]"));
+  CHECK_THROWS_WITH(ToneCurve::parse("film"), Catch::Contains("unknown tone curve 'film'"));
+  SensorConfig bad;
+  bad.tone_curve.kind = ToneCurve::Kind::Gamma;
+  bad.tone_curve.gamma = 9;
+  CHECK_THROWS_WITH(bad.validate(), Catch::Contains("gamma must be in [0.2, 5]"));
 }
