@@ -15,9 +15,16 @@ option(BTFKIT_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(BTFKIT_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(BTFKIT_BUILD_BENCH "Build the benchmarks" ON)
 
+option(BTFKIT_SANITIZE "AddressSanitizer + UndefinedBehaviorSanitizer, asserts kept (scripts/sanitize.sh)" OFF)
+
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
 if(BTFKIT_WERROR)
   add_compile_options(-Werror)
+endif()
+if(BTFKIT_SANITIZE)
+  # Any undefined behaviour is an error (no recovery), so a test that meets it fails.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(Threads REQUIRED)

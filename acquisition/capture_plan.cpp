@@ -3,6 +3,7 @@
 #include <string>
 
 #include "core/error.hpp"
+#include "core/session.hpp"
 
 namespace btfkit::acquisition {
 
@@ -15,6 +16,13 @@ void CapturePlan::validate() const {
     if (!(e > 0)) throw Error("capture plan: exposure " + std::to_string(e) + " us is not positive");
   for (const auto& v : views)
     if (v.camera < 0) throw Error("capture plan: a view names camera " + std::to_string(v.camera));
+  // Counted in floating point, so that no product overflows before it is compared.
+  if (double(lights) > double(kMaxDirectionIndex) || double(views.size()) > double(kMaxDirectionIndex))
+    throw Error("capture plan: more than " + std::to_string(kMaxDirectionIndex) + " lights or views");
+  const double frames = double(views.size()) * (double(lights) + double(dark_frames)) * double(exposures_us.size());
+  if (frames > double(kMaxFrameIndex))
+    throw Error("capture plan: " + std::to_string(frames) + " frames, more than the " + std::to_string(kMaxFrameIndex) +
+                " a session may hold");
 }
 
 std::vector<PlannedFrame> schedule(const CapturePlan& plan) {

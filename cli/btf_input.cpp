@@ -20,9 +20,22 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
   int lights = 0, views = 0;
   bool turntable = false;
   if (view_directions) *view_directions = {};
+  if (fs::exists(input / "session.json"))
+    throw FileError(input, "is a capture session, not a rectified set: rectify it first (btfkit rectify " +
+                               input.string() + " --out DIR), then build from DIR");
   if (fs::exists(input / "manifest.json")) {
     kind = "rectified set";
     rectify::RectifiedSet set = rectify::read_rectified_set(input, true);
+    auto missing = rectify::missing_images(set);
+    if (missing && o.turntable_angle)  // one angle is built: the others' images do not matter
+      std::erase_if(*missing, [&](const rectify::PlannedImage& p) {
+        return std::abs(p.turntable_deg.value_or(0.0) - *o.turntable_angle) > 1e-6;
+      });
+    if (missing && !missing->empty() && !o.allow_incomplete)
+      throw FileError(input, "incomplete: " + std::to_string(missing->size()) + " of the source's " +
+                                 std::to_string(set.header.planned->size()) + " images were never rectified (" +
+                                 rectify::describe_missing(*missing) +
+                                 "). Run btfkit rectify again to finish it, or give --allow-incomplete");
     if (o.turntable_angle) {
       std::erase_if(set.records, [&](const rectify::RectifiedRecord& r) {
         return std::abs(r.context.turntable_deg.value_or(0.0) - *o.turntable_angle) > 1e-6;
@@ -94,6 +107,7 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
     for (int v = 0; v < views; ++v)
       if (data.view_dirs[size_t(v)].isZero()) data.view_dirs[size_t(v)] = view_dir[size_t(v)];
     data.repeated_images = repeated;
+    data.unrectified_images = missing ? long(missing->size()) : 0;
     if (light_positions.size() == size_t(lights)) data.light_positions_mm = light_positions;
     data.units = set.header.units;
     data.turntable = turntable;

@@ -18,6 +18,9 @@ struct BtfInputOptions {
   rectify::DirectionSource directions = rectify::DirectionSource::Measured;
   // Rectified sets: only the images taken at this turntable angle (degrees).
   std::optional<double> turntable_angle;
+  // Rectified sets: model a set whose rectification stopped before every image of its source was
+  // done (otherwise refused, naming the views and lights missing).
+  bool allow_incomplete = false;
 };
 
 // `kind` receives "rectified set", "Bonn folder" or "Bonn zip". Throws with a clear message otherwise.

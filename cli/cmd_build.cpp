@@ -1,5 +1,6 @@
 // btfkit build: the TensorTextures model of a rectified set or a Bonn BTF folder.
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -11,10 +12,12 @@
 
 #include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 #include "cli/transfer_option.hpp"
 #include "cli/format.hpp"
 #include "core/error.hpp"
 #include "core/json_io.hpp"
+#include "core/output_paths.hpp"
 #include "model/grid_completion.hpp"
 #include "model/model_file.hpp"
 
@@ -60,7 +63,7 @@ Command add_build_command(CLI::App& app) {
     std::string input, out, ranks, method = "sthosvd", transfer = "auto", directions = "measured", fill;
     double target_error = 0, turntable_angle = NAN;
     int threads = 0;
-    bool json = false, truncate_texels = false;
+    bool json = false, truncate_texels = false, allow_incomplete = false;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("build", "Build a TensorTextures model (N-mode SVD) from a rectified set or a Bonn folder");
@@ -82,7 +85,9 @@ Command add_build_command(CLI::App& app) {
       ->check(CLI::IsMember({"complete", "mean"}));
   sub->add_option("--turntable-angle", o->turntable_angle,
                   "Rectified sets: only the images taken at this turntable angle (degrees)");
-  sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  add_threads_option(sub, o->threads, "Decode threads");
+  sub->add_flag("--allow-incomplete", o->allow_incomplete,
+                "Model a rectified set whose rectification stopped early (refused otherwise, naming what is missing)");
   sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
   return {sub, [o] {
             const auto start = std::chrono::steady_clock::now();
@@ -94,24 +99,27 @@ Command add_build_command(CLI::App& app) {
             d.truncate_texels = o->truncate_texels;
             if (!o->ranks.empty()) {
               if (o->target_error > 0) throw Error("build: give --ranks or --target-error, not both");
+              // Strictly decimal whole numbers: "1e3" or "0x10" are refused, not read as 1 and 0.
               std::stringstream ss(o->ranks);
               std::string part;
               std::vector<long> r;
               while (std::getline(ss, part, ',')) {
-                try {
-                  r.push_back(std::stol(part));
-                } catch (const std::exception&) {
-                  throw Error("build: --ranks must be three numbers texel,illum,view, not '" + o->ranks + "'");
-                }
+                long v = -1;
+                const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
+                if (ec != std::errc() || end != part.data() + part.size() || v < 0)
+                  throw Error("build: --ranks must be three whole numbers texel,illum,view (0: full rank), not '" + o->ranks + "'");
+                r.push_back(v);
               }
-              if (r.size() != 3 || r[0] < 0 || r[1] < 0 || r[2] < 0)
-                throw Error("build: --ranks must be three non-negative numbers texel,illum,view");
+              if (r.size() != 3 || o->ranks.back() == ',')
+                throw Error("build: --ranks must be three whole numbers texel,illum,view (0: full rank), not '" + o->ranks + "'");
               d.texel_rank = r[0];
               d.illum_rank = r[1];
               d.view_rank = r[2];
             }
             BtfInputOptions in;
             in.threads = o->threads;
+            in.allow_incomplete = o->allow_incomplete;
+            refuse_output_inside_input(o->out, o->input);
             in.transfer = parse_transfer(o->transfer);
             in.directions = rectify::parse_direction_source(o->directions);
             if (!std::isnan(o->turntable_angle)) in.turntable_angle = o->turntable_angle;
@@ -152,7 +160,8 @@ Command add_build_command(CLI::App& app) {
             m.metadata = {{"source", o->input}, {"source_kind", kind}, {"method", o->method},
                           {"transfer", o->transfer}, {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
                           {"units", data.units}, {"fill", o->fill.empty() ? "mean" : o->fill},
-                          {"turntable", data.turntable}, {"repeated_images", data.repeated_images}};
+                          {"turntable", data.turntable}, {"repeated_images", data.repeated_images},
+                          {"unrectified_images", data.unrectified_images}};
             if (!std::isnan(o->turntable_angle)) m.metadata["turntable_angle_deg"] = o->turntable_angle;
             if (!data.light_positions_mm.empty()) {
               nlohmann::json positions = nlohmann::json::array();
@@ -182,6 +191,7 @@ Command add_build_command(CLI::App& app) {
                                   {"storage_bytes", storage}, {"data_bytes", data_bytes},
                                   {"relative_error", t.relative_error}, {"hooi_errors", t.hooi_errors},
                                   {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
+                                  {"unrectified_images", data.unrectified_images},
                                   {"completion", completion_json},
                                   {"seconds", {{"load", load_s}, {"total", total_s}}}};
               if (!dirs.views.empty()) j["view_directions"] = view_directions_json(dirs);
@@ -192,6 +202,9 @@ Command add_build_command(CLI::App& app) {
             std::printf("  data       %ld texels (%dx%dx%d) x %ld lights x %ld views, %s", long(data.D.dim(0)), data.width,
                         data.height, data.channels, long(data.D.dim(1)), long(data.D.dim(2)), format_bytes(data_bytes).c_str());
             if (data.filled_values) std::printf(", %ld values filled (masked or missing)", data.filled_values);
+            if (data.unrectified_images)
+              std::printf("\n  note       incomplete set: %ld of its source's images were never rectified (--allow-incomplete)",
+                          data.unrectified_images);
             if (completion)
               std::printf("\n  completion %ld of %ld cells had no image: completed at ranks %ld, %ld in %zu iterations "
                           "(last change %.2g; %s)",

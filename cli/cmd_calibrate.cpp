@@ -10,6 +10,7 @@
 #include "calibration/calibration_report.hpp"
 #include "calibration/camera_calibration.hpp"
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 #include "cli/transfer_option.hpp"
 #include "core/atomic_file.hpp"
 #include "core/board.hpp"
@@ -117,7 +118,7 @@ Command add_calibrate_command(CLI::App& app) {
   cam->add_flag("--no-opencv", o->no_opencv, "Skip OpenCV's calibrateCamera beside btfkit's");
   cam->add_flag("--no-cross-validation", o->no_cross_validation, "Skip calibrating two halves of the photos apart");
   cam->add_option("--plot", o->plot, "Residual plot to write (SVG; default: beside --out, .residuals.svg)");
-  cam->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  add_threads_option(cam, o->threads);
   cam->add_flag("--json", o->json, "Print the whole report as JSON on stdout");
   cam->add_flag("--quiet,-q", o->quiet, "No progress output");
   const std::function<int()> radiometry = add_calibrate_radiometry(*sub);

@@ -7,6 +7,7 @@
 
 #include "calibration/light_calibration.hpp"
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 #include "cli/transfer_option.hpp"
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
@@ -89,7 +90,7 @@ std::function<int()> add_calibrate_lights(CLI::App& calibrate) {
                   "Flag LEDs whose position is this uncertain (for 0.05 px of highlight error), mm (default 3)")
       ->check(CLI::PositiveNumber);
   add_transfer_option(sub, o->transfer);
-  sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  add_threads_option(sub, o->threads);
   sub->add_flag("--json", o->json, "Print lights.json on stdout too");
   return [o] {
     const json spheres = read_json_file(o->spheres);

@@ -8,6 +8,7 @@
 #include "calibration/radiometry_fit.hpp"
 #include "calibration/session_rectification.hpp"
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 #include "cli/format.hpp"
 #include "core/error.hpp"
 #include "core/json_io.hpp"
@@ -77,7 +78,7 @@ std::function<int()> add_calibrate_radiometry(CLI::App& calibrate) {
       ->check(CLI::Range(0.0, 0.999));
   sub->add_flag("--no-dark", o->no_dark, "Do not subtract the white session's dark frames");
   sub->add_flag("--force", o->force, "Rectify the white tile anew instead of continuing --work");
-  sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  add_threads_option(sub, o->threads);
   sub->add_flag("--json", o->json, "Print the report as JSON on stdout");
   sub->add_flag("--quiet,-q", o->quiet, "No progress output");
   return [o] {

@@ -9,6 +9,7 @@
 
 #include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 #include "core/error.hpp"
 #include "core/json_io.hpp"
 #include "model/model_file.hpp"
@@ -138,7 +139,7 @@ Command add_eval_command(CLI::App& app) {
   struct Options {
     std::string model, input, novel, directions = "measured";
     int holdout = 4, threads = 0;
-    bool json = false, per_image = false;
+    bool json = false, per_image = false, allow_incomplete = false;
   };
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("eval", "Evaluate a model: error per image, PCA at matched storage, held-out directions");
@@ -155,7 +156,9 @@ Command add_eval_command(CLI::App& app) {
                   "photos' measured directions) or nominal (the session's)")
       ->check(CLI::IsMember({"measured", "nominal"}));
   sub->add_flag("--per-image", o->per_image, "Print every image's row, not only the summary");
-  sub->add_option("--threads", o->threads, "Decode threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_flag("--allow-incomplete", o->allow_incomplete,
+                "Evaluate on rectified sets whose rectification stopped early (refused otherwise)");
+  add_threads_option(sub, o->threads, "Decode threads");
   sub->add_flag("--json", o->json, "Machine-readable results on stdout");
   return {sub, [o] {
             const model::Model m = model::load_model(o->model);
@@ -163,8 +166,13 @@ Command add_eval_command(CLI::App& app) {
             BtfInputOptions in;
             in.threads = o->threads;
             // Bonn images are decoded as the model was built from them.
-            in.transfer = parse_transfer(m.metadata.value("transfer", "auto"));
+            try {
+              in.transfer = parse_transfer(json_field_or<std::string>(m.metadata, "transfer", "auto", "metadata"));
+            } catch (const std::exception& e) {
+              throw FileError(o->model, e.what());
+            }
             in.directions = rectify::parse_direction_source(o->directions);
+            in.allow_incomplete = o->allow_incomplete;
             const model::BtfData data = load_btf_input(o->input, in, kind);
             const model::Tensor& D = data.D;
             const double peak = peak_of(data);

@@ -12,6 +12,7 @@
 
 #include "calibration/hdr_merge.hpp"
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 #include "cli/transfer_option.hpp"
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
@@ -125,7 +126,7 @@ Command add_hdr_command(CLI::App& app) {
   sub->add_option("--read-noise", o->read_noise_dn, "Read noise, DN at --bits (default: estimated)")
       ->check(CLI::PositiveNumber);
   add_transfer_option(sub, o->transfer);
-  sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  add_threads_option(sub, o->threads);
   sub->add_option("--out", o->out, "Merged radiance to write (float EXR); NAME.samples.png beside it")->required();
   sub->add_flag("--json", o->json, "Print the summary as JSON on stdout");
   sub->add_flag("--quiet,-q", o->quiet, "Print nothing but errors");

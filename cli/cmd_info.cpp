@@ -105,6 +105,7 @@ int rectified_info(const fs::path& dir, bool as_json) {
   std::sort(rms.begin(), rms.end());
   const double median_rms = rms.empty() ? NAN : rms[rms.size() / 2];
   const TextureFrame& t = set.header.texture;
+  const auto missing = rectify::missing_images(set);
   if (as_json) {
     nlohmann::json j = {{"kind", "rectified"},       {"dir", dir.string()},
                         {"source", set.header.source}, {"source_kind", set.header.source_kind},
@@ -115,6 +116,9 @@ int rectified_info(const fs::path& dir, bool as_json) {
                         {"cameras", set.header.cameras.size()}, {"camera_source", set.header.camera_source},
                         {"measured_view_dirs", measured}, {"units", set.header.units},
                         {"view_deviation_max_deg", deviation.empty() ? NAN : deviation.back()}};
+    // null: the set does not list its source's images (written before 2026-12-17)
+    j["planned"] = set.header.planned ? nlohmann::json(set.header.planned->size()) : nlohmann::json(nullptr);
+    j["missing"] = missing ? nlohmann::json(missing->size()) : nlohmann::json(nullptr);
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
@@ -139,6 +143,10 @@ int rectified_info(const fs::path& dir, bool as_json) {
   }
   std::printf("  images     %zu: %ld accepted, %ld rejected; corner RMS median %.4f px\n", set.records.size(),
               accepted, long(set.records.size()) - accepted, median_rms);
+  if (missing && !missing->empty())
+    std::printf("  INCOMPLETE %zu of the source's %zu images were never rectified (%s): run the same btfkit rectify "
+                "again to continue\n",
+                missing->size(), set.header.planned->size(), rectify::describe_missing(*missing).c_str());
   if (measured > 0) {
     std::printf("  view dirs  measured for %ld of %ld accepted", measured, accepted);
     if (!deviation.empty())

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 #include "cli/transfer_option.hpp"
 #include "cli/format.hpp"
 #include "core/error.hpp"
@@ -299,7 +300,7 @@ Command add_rectify_command(CLI::App& app) {
   sub->add_option("--read-noise", o->read_noise,
                   "Brackets: read noise, fraction of full scale (default: estimated per camera)")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  add_threads_option(sub, o->threads);
   sub->add_flag("--force", o->force, "Start --out anew instead of continuing it");
   sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
   sub->add_flag("--quiet,-q", o->quiet, "No progress output");

@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 #include "cli/format.hpp"
 #include "core/json_io.hpp"
 #include "sim/calibration_capture.hpp"
@@ -55,13 +56,19 @@ Command add_sim_command(CLI::App& app) {
                "Also store each lit frame's white reference (truth/white/: a perfect white diffuser's ideal texture)");
   sub->add_option("--seed", o->seed, "Noise and pose-jitter seed (default 1)")
       ->check(CLI::NonNegativeNumber);
-  sub->add_option("--threads", o->threads, "Worker threads (default: all cores)")
-      ->check(CLI::NonNegativeNumber);
+  add_threads_option(sub, o->threads);
   sub->add_flag("--quiet,-q", o->quiet, "No progress output");
 
   return {sub, [o] {
             sim::SimConfig c;
-            if (!o->config_file.empty()) sim::update_from_json(c, read_json_file(o->config_file));
+            if (!o->config_file.empty()) {
+              const nlohmann::json j = read_json_file(o->config_file);
+              try {
+                sim::update_from_json(c, j);
+              } catch (const std::exception& e) {
+                throw FileError(o->config_file, e.what());
+              }
+            }
             if (!o->material.empty()) c.material.name = o->material;
             if (o->views) c.views = {o->views, c.views.theta_max_deg > 0 ? c.views.theta_max_deg : 60, {}};
             if (o->theta_max_views > 0) c.views.theta_max_deg = o->theta_max_views, c.views.rings.clear();

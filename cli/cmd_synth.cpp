@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "cli/commands.hpp"
+#include "core/output_paths.hpp"
 #include "core/atomic_file.hpp"
 #include "core/direction.hpp"
 #include "core/error.hpp"
@@ -32,12 +33,16 @@ Command add_synth_command(CLI::App& app) {
   sub->add_option("--out", o->out, "Image to write (.exr float; .png/.tif 16-bit linear)")->required();
   return {sub, [o] {
             const Eigen::Vector3d v = parse_direction(o->view, "view"), l = parse_direction(o->light, "light");
+            refuse_output_inside_input(o->out, o->model);
             const model::Model m = model::load_model(o->model);
             const model::Synthesizer s(m);
             bool clamped = false;
             const Image img = s.render(v, l, &clamped);
             ImageWriteOptions w;
             w.transfer = Transfer::Linear;
+            // As its help says: .exr float (the default for .exr would be half), .png/.tif 16-bit.
+            const std::string ext = std::filesystem::path(o->out).extension().string();
+            if (ext == ".exr" || ext == ".EXR") w.depth = PixelDepth::Float;
             write_atomically(o->out, [&](const std::filesystem::path& tmp) { save_image(img, tmp, w); });
             std::printf("btfkit synth: %dx%d texture -> %s%s\n", img.width, img.height, o->out.c_str(),
                         clamped ? " (a direction lies outside the sampled ones: clamped to their boundary)" : "");

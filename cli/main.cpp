@@ -1,10 +1,15 @@
 // btfkit: one command, a subcommand per job. Errors print one line "btfkit: error: ..." and exit 1.
+#include <csignal>
 #include <cstdio>
 #include <exception>
 
 #include "cli/commands.hpp"
+#include "cli/common_options.hpp"
 
 int main(int argc, char** argv) {
+  // Over a file-size limit (ulimit -f) a write then fails with EFBIG, which becomes the one-line
+  // error and removes its temporary file, instead of the default: killed, temporaries left.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{"btfkit: run BTF capture rigs, rectify their photos and build TensorTextures models"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "btfkit 0.1.0");
@@ -26,6 +31,7 @@ int main(int argc, char** argv) {
   }
   try {
     app.parse(argc, argv);
+    btfkit::cli::refuse_non_finite_numbers(app);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }

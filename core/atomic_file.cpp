@@ -86,6 +86,12 @@ void fsync_path(const std::filesystem::path& path) {
   close_or_throw(path, fd);
 }
 
+void fsync_parent_of(const std::filesystem::path& dir) {
+  std::filesystem::path p = std::filesystem::absolute(dir).lexically_normal();
+  if (!p.has_filename()) p = p.parent_path();  // "a/b/" names b, as "a/b" does
+  fsync_path(p.parent_path());
+}
+
 void write_atomically(const std::filesystem::path& final_path,
                       const std::function<void(const std::filesystem::path& tmp)>& write) {
   const std::filesystem::path tmp = temporary_sibling(final_path);
@@ -96,6 +102,17 @@ void write_atomically(const std::filesystem::path& final_path,
       const int err = errno;
       throw FileError(final_path, errno_text("cannot rename " + tmp.string() + " over it", err));
     }
+  } catch (const FileError& e) {
+    remove_quietly(tmp);
+    // The error names the file being written, not its hidden temporary (in the place of the
+    // file, and in the message of the library that wrote it).
+    if (e.file() != tmp) throw;
+    const size_t prefix = std::string_view(FileError(tmp, "", e.line()).what()).size();  // "tmp[:line]: "
+    std::string message = std::string(e.what()).substr(prefix);
+    const std::string hidden = tmp.string(), shown = final_path.string();
+    for (size_t at = 0; (at = message.find(hidden, at)) != std::string::npos; at += shown.size())
+      message.replace(at, hidden.size(), shown);
+    throw FileError(final_path, message, e.line());
   } catch (...) {
     remove_quietly(tmp);
     throw;
@@ -131,6 +148,9 @@ std::string read_file(const std::filesystem::path& path) {
   if (S_ISREG(info.st_mode)) contents.reserve(size_t(info.st_size));
   char buffer[1 << 16];
   for (;;) {
+    // A device or pipe (/dev/zero) may never end: read no more than a file could reasonably hold.
+    if (!S_ISREG(info.st_mode) && contents.size() > kMaxStreamBytes)
+      throw FileError(path, "is not a regular file and gives more than " + std::to_string(kMaxStreamBytes >> 20) + " MiB");
     const ssize_t n = ::read(fd.get(), buffer, sizeof buffer);
     if (n == 0) break;
     if (n < 0) {

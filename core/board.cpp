@@ -140,7 +140,7 @@ void from_json(const nlohmann::json& j, Board& b) {
   for (size_t i = 0; i < tags.size(); ++i) {
     std::string where = "board: tags[" + std::to_string(i) + "]";
     BoardTag t;
-    t.id = json_field<int>(tags[i], "id", where);
+    t.id = int(json_whole_field(tags[i], "id", 1u << 20, where));  // no family has a million codes
     auto corners = json_field<std::vector<std::array<double, 2>>>(tags[i], "corners", where);
     if (corners.size() != 4) throw Error(where + ": 'corners' must hold 4 points");
     for (int k = 0; k < 4; ++k) t.corners_mm[k] = {corners[k][0], corners[k][1]};

@@ -14,6 +14,7 @@
 
 #include "core/direction.hpp"
 #include "core/error.hpp"
+#include "core/image.hpp"
 
 namespace btfkit {
 
@@ -195,6 +196,9 @@ void CameraModel::validate() const {
   if (width <= 0 || height <= 0) {
     throw Error(message("camera: image size must be positive (got ", width, "x", height, ")"));
   }
+  if (std::uint64_t(width) * std::uint64_t(height) > max_image_pixels())
+    throw Error(message("camera: ", width, "x", height, " pixels is more than the ", std::to_string(max_image_pixels()),
+                        " an image may have (BTFKIT_MAX_IMAGE_PIXELS raises the limit)"));
   const auto check_finite = [](double v, const char* name) {
     if (!std::isfinite(v)) throw Error(message("camera: ", name, " is not finite"));
   };

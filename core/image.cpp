@@ -299,6 +299,19 @@ float linear_to_srgb(float v) {
 
 // --- load ----------------------------------------------------------------------------------------
 
+std::uint64_t max_image_pixels() {
+  static const std::uint64_t limit = [] {
+    const char* text = std::getenv("BTFKIT_MAX_IMAGE_PIXELS");
+    if (!text || !*text) return std::uint64_t(150'000'000);
+    char* end = nullptr;
+    const unsigned long long v = std::strtoull(text, &end, 10);
+    if (*end != '\0' || v == 0 || text[0] == '-')
+      throw Error(std::string("BTFKIT_MAX_IMAGE_PIXELS must be a positive whole number, not '") + text + "'");
+    return std::uint64_t(v);
+  }();
+  return limit;
+}
+
 namespace {
 
 // Decodes an opened image into linear float (what load_image and decode_image share).
@@ -308,6 +321,14 @@ Image read_opened(OIIO::ImageInput& in, const std::filesystem::path& name, const
   const OIIO::ImageSpec spec = in.spec();
   if (spec.deep) throw FileError(name, "deep images are not supported");
   if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0) throw FileError(name, "image has no pixels");
+  const std::uint64_t pixels = std::uint64_t(spec.width) * std::uint64_t(spec.height);
+  const std::uint64_t limit = options.max_pixels ? options.max_pixels : max_image_pixels();
+  if (pixels > limit)
+    throw FileError(name, "is " + std::to_string(spec.width) + "x" + std::to_string(spec.height) + " pixels, more than the " +
+                              std::to_string(limit) + " an image may have (BTFKIT_MAX_IMAGE_PIXELS raises the limit)");
+  if (spec.nchannels > kMaxImageChannels)
+    throw FileError(name, "has " + std::to_string(spec.nchannels) + " channels; at most " +
+                              std::to_string(kMaxImageChannels) + " are read");
 
   Image image(spec.width, spec.height, spec.nchannels);
   const Decoding decoding = decode_transfer(spec, options.transfer, png);
@@ -334,6 +355,10 @@ Image read_opened(OIIO::ImageInput& in, const std::filesystem::path& name, const
     }
   }
   if (!ok) throw FileError(name, one_line(in.geterror(), "cannot read pixels"));
+  // libjpeg decodes a truncated or corrupt file to the end, grey where the data stopped, and only
+  // warns ("Premature end of JPEG file"): that is a damaged photo, not one to measure.
+  if (const std::string warning = in.geterror(); !warning.empty() && std::string_view(in.format_name()) == "jpeg")
+    throw FileError(name, one_line(warning, "damaged JPEG") + " (the file is damaged or truncated)");
 
   image.meta.exposure_s = numeric_attribute(spec, "ExposureTime");
   image.meta.gain = numeric_attribute(spec, "btfkit:gain");

@@ -2,6 +2,7 @@
 // Images inside btfkit are float32 linear radiance, interleaved channels, row-major, row 0 at the
 // top. Bit depth and transfer curve (sRGB) exist only at the edges: load_image decodes into linear
 // float, save_image encodes. All file I/O goes through OpenImageIO.
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -76,8 +77,15 @@ struct Image {
 // - other formats: the colour space OpenImageIO reports (sRGB, linear, GammaG);
 // - nothing declared: 8-bit is sRGB, 16-bit linear (machine-vision cameras write linear 16-bit
 //   PNG and TIFF without colour information; 8-bit files are mostly sRGB).
+// The largest image any reader decodes, in pixels: a file's header is checked against it before
+// anything is allocated (a 100-byte PNG may claim 20000 x 20000). 150 megapixels, the largest
+// camera sensors; the environment variable BTFKIT_MAX_IMAGE_PIXELS overrides it.
+std::uint64_t max_image_pixels();
+constexpr int kMaxImageChannels = 16;
+
 struct ImageLoadOptions {
   TransferCurve transfer = Transfer::Auto;  // how to decode integer pixel values
+  std::uint64_t max_pixels = 0;             // 0: max_image_pixels()
 };
 
 struct ImageWriteOptions {

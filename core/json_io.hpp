@@ -1,9 +1,11 @@
 #pragma once
 // JSON files: reading with errors that name the file and line, atomic writing, and field access
 // that says which field is missing or of the wrong type.
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -14,7 +16,17 @@
 
 namespace btfkit {
 
-// Parses a whole file; a syntax error becomes FileError "path:line: invalid JSON: ...".
+// The deepest nesting of arrays and objects any reader accepts; btfkit's own files use under 10.
+constexpr int kMaxJsonDepth = 256;
+
+// Parses text, refusing nesting deeper than kMaxJsonDepth with Error; syntax errors are
+// nlohmann::json::parse_error.
+nlohmann::json parse_json_limited(std::string_view text);
+
+// nlohmann's message without its "[json.exception.type_error.302] " prefix, for people.
+std::string json_error_text(const nlohmann::json::exception& e);
+
+// Parses a whole file (at most kMaxJsonDepth deep); a syntax error becomes FileError "path:line: invalid JSON: ...".
 nlohmann::json read_json_file(const std::filesystem::path& path);
 // Reads a whole file and converts it to T (via its from_json); any error, syntax or content,
 // becomes a FileError naming the file.
@@ -23,6 +35,8 @@ T read_json_file_as(const std::filesystem::path& path) {
   const nlohmann::json j = read_json_file(path);
   try {
     return j.get<T>();
+  } catch (const nlohmann::json::exception& e) {
+    throw FileError(path, json_error_text(e));
   } catch (const std::exception& e) {
     throw FileError(path, e.what());
   }
@@ -56,7 +70,7 @@ T json_field(const nlohmann::json& j, const char* key, const std::string& contex
   try {
     return it->get<T>();
   } catch (const nlohmann::json::exception& e) {
-    throw Error(context + ": field '" + key + "': " + e.what());
+    throw Error(context + ": field '" + key + "': " + json_error_text(e));
   } catch (const Error& e) {
     throw Error(context + ": field '" + key + "': " + e.what());
   }
@@ -69,6 +83,12 @@ T json_field_or(const nlohmann::json& j, const char* key, const T& fallback,
   if (!j.is_object() || !j.contains(key)) return fallback;
   return json_field<T>(j, key, context);
 }
+
+// A whole number 0 .. max, strictly: 2.5, -1, true and "3" are refused (nlohmann would convert
+// them), so an index or a count cannot wrap. Throws Error "<context>: field 'key' must be a whole
+// number from 0 to max".
+std::uint64_t json_whole_number(const nlohmann::json& value, std::uint64_t max, const std::string& what);
+std::uint64_t json_whole_field(const nlohmann::json& j, const char* key, std::uint64_t max, const std::string& context);
 
 // A 3-vector field; throws Error if missing, not three numbers, or not finite.
 Eigen::Vector3d json_vec3_field(const nlohmann::json& j, const char* key, const std::string& context);

@@ -1,6 +1,7 @@
 #include "core/jsonl_appender.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -26,11 +27,20 @@ JsonlAppender::~JsonlAppender() {
 void JsonlAppender::append(const nlohmann::json& record) {
   const std::string line = record.dump() + "\n";
   std::lock_guard lock(mutex_);
+  if (broken_) throw FileError(path_, "an earlier record could not be written or cut off again; nothing more is appended");
+  struct stat info {};
+  if (::fstat(fd_, &info) != 0) throw FileError(path_, std::string("cannot stat: ") + std::strerror(errno));
   size_t off = 0;
   while (off < line.size()) {
     ssize_t n = ::write(fd_, line.data() + off, line.size() - off);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) throw FileError(path_, std::string("write failed: ") + std::strerror(errno));
+    if (n < 0) {
+      // Part of the line may be in the file (a full disk, a size limit): cut it off, so that the
+      // next record starts a line of its own, or refuse all further records.
+      const int err = errno;
+      if (::ftruncate(fd_, info.st_size) != 0) broken_ = true;
+      throw FileError(path_, std::string("write failed: ") + std::strerror(err));
+    }
     off += size_t(n);
   }
   if (::fsync(fd_) != 0) throw FileError(path_, std::string("fsync failed: ") + std::strerror(errno));

@@ -1,7 +1,9 @@
 #pragma once
 // Append-only JSON Lines file: each append is one write(2) of the whole line followed by fsync,
 // so a crash leaves every earlier record intact and at most a truncated last line (which
-// for_each_jsonl_record reports). Thread-safe.
+// for_each_jsonl_record reports). A write that fails part-way (full disk, file-size limit) is cut
+// back to the last whole line before the error is thrown; if even that fails, every later append
+// is refused. Thread-safe.
 #include <cstddef>
 #include <filesystem>
 #include <mutex>
@@ -23,6 +25,7 @@ class JsonlAppender {
  private:
   std::filesystem::path path_;
   int fd_ = -1;
+  bool broken_ = false;  // a torn line could not be cut off
   std::mutex mutex_;
 };
 

@@ -4,12 +4,18 @@
 #include <atomic>
 #include <exception>
 #include <mutex>
+#include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
+
+#include "core/error.hpp"
 
 namespace btfkit {
 
 int resolve_thread_count(int threads) {
+  if (threads > kMaxThreads)
+    throw Error(std::to_string(threads) + " threads asked for: the most is " + std::to_string(kMaxThreads));
   if (threads > 0) return threads;
   return std::max(1u, std::thread::hardware_concurrency());
 }
@@ -41,7 +47,13 @@ void parallel_for_workers(std::size_t n, int threads,
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < workers; ++t) pool.emplace_back(work, t);
+  for (int t = 1; t < workers; ++t) {
+    try {
+      pool.emplace_back(work, t);
+    } catch (const std::system_error&) {
+      break;  // out of threads: the ones running share all items
+    }
+  }
   work(0);
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);

@@ -1,5 +1,6 @@
 #include "core/session.hpp"
 
+#include <cmath>
 #include <ctime>
 #include <set>
 
@@ -8,6 +9,7 @@
 #include "core/error.hpp"
 #include "core/json_io.hpp"
 #include "core/jsonl_appender.hpp"
+#include "core/output_paths.hpp"
 
 namespace btfkit {
 namespace fs = std::filesystem;
@@ -131,27 +133,46 @@ void to_json(nlohmann::json& j, const FrameRecord& r) {
        {"t_written_ns", r.t_written_ns}};
 }
 
+namespace {
+
+// A direction as written: finite, of unit length (to rounding) and, when it must, above the surface.
+Eigen::Vector3d recorded_direction(const nlohmann::json& j, const char* key, const std::string& ctx, bool upper) {
+  const Eigen::Vector3d d = json_vec3_field(j, key, ctx);
+  if (std::abs(d.norm() - 1) > 1e-6) throw Error(ctx + ": '" + key + "' is not a unit vector");
+  if (upper && d.z() < 0) throw Error(ctx + ": '" + key + "' points below the sample's surface");
+  return d;
+}
+
+}  // namespace
+
 void from_json(const nlohmann::json& j, FrameRecord& r) {
   const std::string ctx = "frame record";
-  r.frame = json_field<long>(j, "frame", ctx);
+  r.frame = long(json_whole_field(j, "frame", kMaxFrameIndex, ctx));
   r.file = json_field<std::string>(j, "file", ctx);
   r.camera = json_field<std::string>(j, "camera", ctx);
-  r.view = json_field<int>(j, "view", ctx);
-  r.light = json_field<int>(j, "light", ctx);
+  r.view = int(json_whole_field(j, "view", kMaxDirectionIndex, ctx));
+  // -1 is a dark frame.
+  const nlohmann::json light = json_field<nlohmann::json>(j, "light", ctx);
+  r.light = light.is_number_integer() && light.get<std::int64_t>() == -1
+                ? -1
+                : int(json_whole_number(light, kMaxDirectionIndex, ctx + ": field 'light' (-1 for a dark frame, else)"));
   r.turntable_deg = json_field_or<double>(j, "turntable_deg", 0.0, ctx);
-  r.view_dir = json_vec3_field(j, "view_dir", ctx);
+  if (!std::isfinite(r.turntable_deg)) throw Error(ctx + ": 'turntable_deg' is not finite");
+  r.view_dir = recorded_direction(j, "view_dir", ctx, true);
   r.light_pos_mm = json_vec3_field(j, "light_pos_mm", ctx);
-  r.light_dir = json_vec3_field(j, "light_dir", ctx);
+  r.light_dir = recorded_direction(j, "light_dir", ctx, false);
   r.exposure_us = json_field<double>(j, "exposure_us", ctx);
   r.gain = json_field<double>(j, "gain", ctx);
   r.sha256 = json_field<std::string>(j, "sha256", ctx);
   r.bytes = json_field<std::uint64_t>(j, "bytes", ctx);
   r.t_capture_ns = json_field<std::int64_t>(j, "t_capture_ns", ctx);
   r.t_written_ns = json_field<std::int64_t>(j, "t_written_ns", ctx);
-  if (r.frame < 0) throw Error(ctx + ": 'frame' is negative");
+  if (!(r.exposure_us >= 0) || !std::isfinite(r.exposure_us)) throw Error(ctx + ": 'exposure_us' must be 0 or more");
+  if (!(r.gain > 0) || !std::isfinite(r.gain)) throw Error(ctx + ": 'gain' must be positive");
   if (r.file.empty() || fs::path(r.file).is_absolute() || r.file.find("..") != std::string::npos)
     throw Error(ctx + ": 'file' must be a relative path inside the session");
-  if (r.sha256.size() != 64) throw Error(ctx + ": 'sha256' must be 64 hex digits");
+  if (r.sha256.size() != 64 || r.sha256.find_first_not_of("0123456789abcdef") != std::string::npos)
+    throw Error(ctx + ": 'sha256' must be 64 lowercase hex digits");
 }
 
 SessionWriter::SessionWriter(const fs::path& dir, SessionHeader header, const Board& board, SessionOpen mode)
@@ -167,10 +188,7 @@ SessionWriter::SessionWriter(const fs::path& dir, SessionHeader header, const Bo
       throw FileError(path, "was planned differently (another rig file or plan?); resume with the same one, or start a new directory");
     drop_truncated_last_line(dir_ / kJournalFile);
     // Temporary files of frames being written when the run was killed: never renamed, not needed.
-    std::error_code ec;
-    for (const auto& e : fs::directory_iterator(dir_ / "frames", ec))
-      if (const std::string n = e.path().filename().string(); n.starts_with(".") && n.find(".tmp-") != std::string::npos)
-        fs::remove(e.path(), ec);
+    remove_stale_temporaries(dir_ / "frames");
     journal_ = std::make_unique<JsonlAppender>(dir_ / kJournalFile);
     return;
   }
@@ -178,12 +196,14 @@ SessionWriter::SessionWriter(const fs::path& dir, SessionHeader header, const Bo
     throw FileError(dir_, "already holds a capture session; choose a new directory");
   if (header_.created_utc.empty()) header_.created_utc = utc_timestamp();
   std::error_code ec;
+  const bool created = !fs::exists(dir_);
   fs::create_directories(dir_ / "frames", ec);
   if (ec) throw FileError(dir_, "cannot create directory: " + ec.message());
   save_board(board, dir_ / kBoardFile);
   write_json_file(dir_ / kSessionFile, nlohmann::json(header_));
   journal_ = std::make_unique<JsonlAppender>(dir_ / kJournalFile);
   fsync_path(dir_);
+  if (created) fsync_parent_of(dir_);  // the new directory's own entry
 }
 
 SessionWriter::~SessionWriter() = default;
@@ -228,6 +248,8 @@ Session read_session(const fs::path& dir, const SessionReadOptions& options) {
     if (options.check_files) {
       const fs::path file = dir / r.file;
       const std::string where = " (journal line " + std::to_string(line_no) + ")";
+      // Frames live inside the session: a link out of it (even to a file whose checksum matches) is refused.
+      if (!path_within(file, dir)) throw FileError(file, "leads outside the session (a symbolic link?)" + where);
       std::error_code ec;
       auto size = fs::file_size(file, ec);
       if (ec) throw FileError(file, "missing frame file" + where);

@@ -26,6 +26,11 @@ namespace btfkit {
 
 class JsonlAppender;
 
+// Limits on what a journal may say (larger values are refused as corrupt): frame indices, and
+// view and light indices.
+constexpr std::uint64_t kMaxFrameIndex = 100'000'000;
+constexpr std::uint64_t kMaxDirectionIndex = 65'535;
+
 struct SessionCamera {
   std::string id = "cam0";
   CameraModel model;                   // nominal intrinsics (calibration may refine them)

@@ -15,6 +15,10 @@ struct TextureFrame {
   RectMm rect;               // mm, sample frame
   double texels_per_mm = 4;  // sampling density
 
+  // Throws btfkit::Error unless the rectangle is finite and ordered, the density positive and
+  // finite, and the texel grid at least 1 x 1 and at most max_image_pixels() (core/image.hpp).
+  void validate() const;
+
   int width() const { return int(std::lround(rect.width() * texels_per_mm)); }
   int height() const { return int(std::lround(rect.height() * texels_per_mm)); }
   Eigen::Vector2d mm_from_texel(double col, double row) const {

@@ -1,5 +1,7 @@
 #include "core/zip_archive.hpp"
 
+#include <algorithm>
+
 #include <zip.h>
 
 #include "core/error.hpp"
@@ -34,6 +36,13 @@ std::string ZipArchive::read(const std::string& name) const {
   zip_stat_init(&st);
   if (zip_stat(archive_, name.c_str(), 0, &st) != 0) throw fail("no such entry in the archive");
   if (!(st.valid & ZIP_STAT_SIZE)) throw fail("the archive does not record the entry's size");
+  // Checked before anything is allocated: what the directory claims, and how much it inflates.
+  if (st.size > kMaxZipEntryBytes)
+    throw fail("claims " + std::to_string(st.size) + " bytes, more than the " + std::to_string(kMaxZipEntryBytes) +
+               " an entry may have");
+  if ((st.valid & ZIP_STAT_COMP_SIZE) && st.size > (1u << 20) && st.size / std::max<zip_uint64_t>(st.comp_size, 1) > kMaxZipRatio)
+    throw fail("inflates " + std::to_string(st.size / std::max<zip_uint64_t>(st.comp_size, 1)) +
+               "-fold, more than " + std::to_string(kMaxZipRatio) + ": not an image (a zip bomb?)");
   zip_file_t* file = zip_fopen(archive_, name.c_str(), 0);
   if (!file) throw fail(std::string("cannot open the entry: ") + zip_strerror(archive_));
   // One byte more than the size, so the read reaches the end of the entry: libzip checks the

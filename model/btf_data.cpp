@@ -7,6 +7,7 @@
 
 #include "core/error.hpp"
 #include "core/image.hpp"
+#include "core/memory.hpp"
 #include "core/parallel.hpp"
 
 namespace btfkit::model {
@@ -26,6 +27,10 @@ BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views,
   b.height = first.height;
   b.channels = first.channels;
   const Index T = Index(b.width) * b.height * b.channels;
+  check_fits_in_memory(double(T) * lights * views * sizeof(float),
+                       "the data tensor (" + std::to_string(T) + " texel values x " + std::to_string(lights) + " lights x " +
+                           std::to_string(views) + " views)",
+                       ": model fewer images or a lower texel density");
   b.D = Tensor({T, lights, views});
   b.light_dirs.assign(size_t(lights), Eigen::Vector3d::Zero());
   b.view_dirs.assign(size_t(views), Eigen::Vector3d::Zero());
@@ -44,11 +49,21 @@ BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views,
       throw Error("BTF data: image (light " + std::to_string(im.light) + ", view " + std::to_string(im.view) +
                   ") is outside the " + std::to_string(lights) + " x " + std::to_string(views) + " grid");
     const Image tex = i == 0 ? first : load_texture(im);
+    auto size = [](const Image& m) {
+      return std::to_string(m.width) + "x" + std::to_string(m.height) + ", " + std::to_string(m.channels) +
+             (m.channels == 1 ? " channel" : " channels");
+    };
     if (tex.width != b.width || tex.height != b.height || tex.channels != b.channels)
-      throw FileError(im.texture, "is " + std::to_string(tex.width) + "x" + std::to_string(tex.height) +
-                                      " but the first texture is " + std::to_string(b.width) + "x" + std::to_string(b.height));
+      throw FileError(im.texture, "is " + size(tex) + " but " + images[0].texture.string() + " is " + size(first) +
+                                      ": all textures must be alike");
     Image mask;
-    if (!im.mask.empty()) mask = load_image(im.mask);
+    if (!im.mask.empty()) {
+      mask = load_image(im.mask);
+      if (mask.width != b.width || mask.height != b.height || mask.channels != 1)
+        throw FileError(im.mask, "is " + size(mask) + ", but the mask of a " + std::to_string(b.width) + "x" +
+                                     std::to_string(b.height) + " texture must be " + std::to_string(b.width) + "x" +
+                                     std::to_string(b.height) + ", 1 channel");
+    }
     const size_t cell = size_t(im.light) + size_t(lights) * size_t(im.view);
     float* dst = b.D.data() + Index(cell) * T;
     std::copy(tex.pixels.begin(), tex.pixels.end(), dst);

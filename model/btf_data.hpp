@@ -37,6 +37,9 @@ struct BtfData {
   // Images of a (light, view) cell already taken, left out: the same light and view directions at
   // another turntable angle (an LED and a camera both on the axis).
   long repeated_images = 0;
+  // Images of the source that were never rectified (a rectify stopped early), when the input was
+  // read with that allowed; their cells are among the missing ones.
+  long unrectified_images = 0;
   // Per light, its position (sample frame, mm) when the input knows it (rectified sessions): a
   // near LED's direction and fall-off differ per texel (rectify/near_field.hpp). Else empty.
   std::vector<Eigen::Vector3d> light_positions_mm;

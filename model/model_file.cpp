@@ -1,5 +1,7 @@
 #include "model/model_file.hpp"
 
+#include <cmath>
+#include <cstdint>
 #include <cstring>
 
 #include "core/atomic_file.hpp"
@@ -107,39 +109,62 @@ Model load_model(const std::filesystem::path& path) {
     throw FileError(path, "not a btfkit model (bad magic)");
   std::uint64_t n = 0;
   for (int k = 0; k < 8; ++k) n |= std::uint64_t(static_cast<unsigned char>(file[size_t(8 + k)])) << (8 * k);
-  if (16 + n > file.size()) throw FileError(path, "truncated (header runs past the end of the file)");
+  if (n > file.size() - 16) throw FileError(path, "truncated (header runs past the end of the file)");
   nlohmann::json h;
   try {
-    h = nlohmann::json::parse(file.substr(16, n));
+    h = parse_json_limited(std::string_view(file).substr(16, n));
   } catch (const std::exception& e) {
     throw FileError(path, std::string("corrupt header: ") + e.what());
   }
   try {
-    if (h.value("format", "") != "btfkit-model") throw Error("not a btfkit model");
+    if (!h.is_object() || h.value("format", "") != "btfkit-model") throw Error("not a btfkit model");
     const int version = h.value("version", 0);
     if (version != 1 && version != 2) throw Error("unsupported model version " + h.value("version", nlohmann::json(0)).dump());
-    const size_t data_start = json_field<size_t>(h, "data_offset", "model");
-    if (data_start > file.size()) throw Error("truncated (no array data)");
+    const size_t data_start = json_whole_field(h, "data_offset", file.size(), "model");
+    if (data_start < 16 + n) throw Error("data_offset " + std::to_string(data_start) + " lies inside the header");
     if (sha256_hex(std::string_view(file).substr(data_start)) != json_field<std::string>(h, "sha256", "model"))
       throw Error("checksum mismatch: the array data is damaged or truncated");
     Model m;
     const auto tex = json_field<nlohmann::json>(h, "texture", "model");
-    m.width = json_field<int>(tex, "width", "model texture");
-    m.height = json_field<int>(tex, "height", "model texture");
-    m.channels = json_field<int>(tex, "channels", "model texture");
+    // Each side and their product are bounded so that no size below can overflow.
+    m.width = int(json_whole_field(tex, "width", 1 << 20, "model texture"));
+    m.height = int(json_whole_field(tex, "height", 1 << 20, "model texture"));
+    m.channels = int(json_whole_field(tex, "channels", 4, "model texture"));
+    if (m.width == 0 || m.height == 0 || m.channels == 0) throw Error("model texture: a size is 0");
+    const auto& blobs = json_field<nlohmann::json>(h, "blobs", "model");
+    if (!blobs.is_array()) throw Error("model: 'blobs' must be an array");
+    // An array's bytes lie inside the checksummed data, every dimension is positive and the
+    // elements are finite float32.
     auto blob = [&](const char* name, size_t dims) {
-      for (const auto& b : json_field<nlohmann::json>(h, "blobs", "model")) {
-        if (b.value("name", "") != name) continue;
-        const auto shape = json_field<std::vector<Index>>(b, "shape", "model blob");
-        const size_t offset = json_field<size_t>(b, "offset", "model blob"), bytes = json_field<size_t>(b, "bytes", "model blob");
-        size_t count = 1;
-        for (Index d : shape) count *= size_t(d);
-        if (shape.size() != dims || count * 4 != bytes || offset + bytes > file.size())
-          throw Error(std::string("array '") + name + "' has a bad shape or lies outside the file");
-        return std::pair{shape, reinterpret_cast<const float*>(file.data() + offset)};
+      for (const auto& b : blobs) {
+        if (!b.is_object() || b.value("name", "") != name) continue;
+        const std::string what = std::string("array '") + name + "'";
+        if (b.value("dtype", "") != "<f4") throw Error(what + ": dtype must be \"<f4\" (little-endian float32)");
+        const auto& shape_json = json_field<nlohmann::json>(b, "shape", what);
+        if (!shape_json.is_array() || shape_json.size() != dims)
+          throw Error(what + ": shape must list " + std::to_string(dims) + " dimensions");
+        std::vector<Index> shape;
+        std::uint64_t count = 1;
+        for (const auto& d : shape_json) {
+          const std::uint64_t v = json_whole_number(d, file.size(), what + ": a dimension");
+          if (v == 0) throw Error(what + ": a dimension is 0");
+          shape.push_back(Index(v));
+          if (count > file.size() / v) throw Error(what + " is larger than the file");
+          count *= v;
+        }
+        const std::uint64_t offset = json_whole_field(b, "offset", file.size(), what);
+        const std::uint64_t bytes = json_whole_field(b, "bytes", file.size(), what);
+        if (count * 4 != bytes) throw Error(what + ": " + std::to_string(bytes) + " bytes do not hold its shape");
+        if (offset < data_start || offset % 4 != 0 || bytes > file.size() - offset)
+          throw Error(what + " lies outside the file's array data");
+        const float* p = reinterpret_cast<const float*>(file.data() + offset);
+        for (std::uint64_t i = 0; i < count; ++i)
+          if (!std::isfinite(p[i])) throw Error(what + " holds a value that is not finite (element " + std::to_string(i) + ")");
+        return std::pair{shape, p};
       }
       throw Error(std::string("no array '") + name + "'");
     };
+    const auto svs = json_field_or<nlohmann::json>(h, "singular_values", nlohmann::json::object(), "model");
     const auto [ls, lp] = blob("U_illum", 2);
     const auto [vs, vp] = blob("U_view", 2);
     const Index T = Index(m.width) * m.height * m.channels;
@@ -157,13 +182,13 @@ Model load_model(const std::filesystem::path& path) {
       m.tt.basis = Tensor({cs[2], cs[1], cs[0]});
       std::memcpy(m.tt.basis.data(), cp, size_t(m.tt.basis.size()) * 4);
       m.tt.U_texel = from_c_order(tp, T, ts[3]);
-      m.tt.texel_singular_values = h["singular_values"].value("texel", std::vector<double>{});
+      m.tt.texel_singular_values = json_field_or<std::vector<double>>(svs, "texel", {}, "model singular_values");
     }
     m.tt.U_illum = from_c_order(lp, ls[0], ls[1]);
     m.tt.U_view = from_c_order(vp, vs[0], vs[1]);
     m.tt.relative_error = h.value("relative_error", 0.0);
-    m.tt.illum_singular_values = h["singular_values"].value("illum", std::vector<double>{});
-    m.tt.view_singular_values = h["singular_values"].value("view", std::vector<double>{});
+    m.tt.illum_singular_values = json_field_or<std::vector<double>>(svs, "illum", {}, "model singular_values");
+    m.tt.view_singular_values = json_field_or<std::vector<double>>(svs, "view", {}, "model singular_values");
     for (const auto& d : json_field<std::vector<std::array<double, 3>>>(h, "light_dirs", "model"))
       m.light_dirs.emplace_back(d[0], d[1], d[2]);
     for (const auto& d : json_field<std::vector<std::array<double, 3>>>(h, "view_dirs", "model"))

@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include "core/error.hpp"
+#include "core/output_paths.hpp"
 #include "core/parallel.hpp"
 #include "rectify/pose.hpp"
 #include "rectify/reflectance.hpp"
@@ -139,12 +140,27 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
                            const fs::path& out_dir, const RectifyOptions& options,
                            const BatchOptions& batch, const GroundTruth* truth) {
   const auto start = std::chrono::steady_clock::now();
-  // What can be refused is refused before anything is written.
+  header.texture.validate();
+  // What can be refused is refused before anything is written. Nothing is written into a
+  // session (capture's alone), nor beside the photos of a folder (a set below them is fine: the
+  // folder's listing does not descend).
+  if (header.source_kind == "session") {
+    refuse_output_inside_input(out_dir, header.source);
+  } else {
+    const fs::path pattern(header.source);
+    const bool is_pattern = pattern.filename().string().find_first_of("*?") != std::string::npos;
+    const fs::path folder = is_pattern ? (pattern.has_parent_path() ? pattern.parent_path() : fs::path(".")) : pattern;
+    if (resolved_path(out_dir) == resolved_path(folder))
+      throw Error("--out " + out_dir.string() + " is the folder of the photos: choose another place");
+  }
   std::vector<std::string> camera_of_input;
   for (const auto& in : inputs) {
     camera_of_input.push_back(camera_id(in, header));
     if (batch.radiometry) check_reflectance_input(*batch.radiometry, in.context, camera_of_input.back(), in.source);
   }
+  header.planned.emplace();
+  for (const auto& in : inputs)
+    header.planned->push_back({in.index, in.context.view, in.context.light, in.context.turntable_deg});
   RectifiedSetWriter writer(out_dir, header, batch.force);
   std::vector<const BatchInput*> todo;
   std::vector<std::string> cameras;  // per todo entry
@@ -167,21 +183,23 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
       rectifiers[size_t(w)] = std::make_unique<Rectifier>(header.board, std::nullopt, header.texture, per_worker);
     return *rectifiers[size_t(w)];
   };
-  // The photo of an input (its record learns how it was made or decoded).
+  // The photo of an input (its record learns how it was made or decoded). Errors name the step:
+  // the photo could not be read or prepared (a later failure to measure it is its own message).
   auto photo_of = [](const BatchInput& in, RectifiedRecord& rec) {
     PreparedPhoto prepared;
-    if (in.prepare) {
-      prepared = in.prepare();
-      rec.hdr = prepared.hdr;
-    } else {
-      prepared.photo = load_image(in.path, in.load);
-      rec.transfer = prepared.photo.meta.decoded_with.name();
-      rec.decoded = describe_decoding(prepared.photo.meta);
+    try {
+      if (in.prepare) {
+        prepared = in.prepare();
+        rec.hdr = prepared.hdr;
+      } else {
+        prepared.photo = load_image(in.path, in.load);
+        rec.transfer = prepared.photo.meta.decoded_with.name();
+        rec.decoded = describe_decoding(prepared.photo.meta);
+      }
+    } catch (const std::exception& e) {
+      throw Error(std::string(in.prepare ? "cannot prepare the photo: " : "cannot read image: ") + e.what());
     }
     return prepared;
-  };
-  auto cannot_read = [](const BatchInput& in, const std::exception& e) {
-    return std::string(in.prepare ? "cannot prepare the photo: " : "cannot read image: ") + e.what();
   };
 
   // One registration per view (view_registration.hpp): the frames of a view (camera, view index
@@ -209,7 +227,7 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
         measured[i] = rectifier(w).measure(p.photo, header.camera_of(cameras[i]));
         measure_s[i] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       } catch (const std::exception& e) {
-        measured[i].quality.reason = cannot_read(*todo[i], e);
+        measured[i].quality.reason = e.what();
       }
       measuring.advance();
     });
@@ -281,7 +299,7 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
         rec.truth = truth_errors(r, in, rec.camera, *truth, header, batch.radiometry != nullptr);
     } catch (const std::exception& e) {  // an unreadable image is a verdict, not the end of the batch
       r = RectifiedImage{};
-      r.quality.reason = cannot_read(in, e);
+      r.quality.reason = e.what();
     }
     rec.accepted = r.quality.accepted;
     rec.reason = r.quality.reason;

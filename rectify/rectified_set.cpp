@@ -1,9 +1,12 @@
 #include "rectify/rectified_set.hpp"
 
+#include <algorithm>
+
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/json_io.hpp"
 #include "core/jsonl_appender.hpp"
+#include "core/output_paths.hpp"
 #include "core/session.hpp"
 #include "rectify/pose.hpp"
 
@@ -21,6 +24,7 @@ json identity(const RectifiedSetHeader& h) {
   j.erase("created_utc");
   j.erase("options");
   j.erase("camera_source");  // the models themselves are compared
+  j.erase("planned");        // grows while a session is being captured
   return j;
 }
 
@@ -58,6 +62,13 @@ void to_json(json& j, const RectifiedSetHeader& h) {
        {"texture_format", h.texture_format},
        {"units", h.units},              {"radiometry", h.radiometry},
        {"options", h.options},          {"created_utc", h.created_utc}};
+  if (h.planned) {
+    // Compact: [index, view, light, turntable_deg], null for what the image has not.
+    json list = json::array();
+    for (const PlannedImage& p : *h.planned)
+      list.push_back({p.index, optional_json(p.view), optional_json(p.light), optional_json(p.turntable_deg)});
+    j["planned"] = list;
+  }
 }
 
 void from_json(const json& j, RectifiedSetHeader& h) {
@@ -87,6 +98,24 @@ void from_json(const json& j, RectifiedSetHeader& h) {
   h.radiometry = json_field_or<json>(j, "radiometry", nullptr, ctx);
   h.options = json_field_or<json>(j, "options", json::object(), ctx);
   h.created_utc = json_field_or<std::string>(j, "created_utc", "", ctx);
+  h.planned.reset();
+  if (const json list = json_field_or<json>(j, "planned", nullptr, ctx); !list.is_null()) {
+    if (!list.is_array()) throw Error(ctx + ": 'planned' must be a list");
+    h.planned.emplace();
+    for (const json& e : list) {
+      const std::string what = ctx + ": a planned image";
+      if (!e.is_array() || e.size() != 4) throw Error(what + " must be [index, view, light, turntable_deg]");
+      PlannedImage p;
+      p.index = long(json_whole_number(e[0], kMaxFrameIndex, what + "'s index"));
+      if (!e[1].is_null()) p.view = int(json_whole_number(e[1], kMaxDirectionIndex, what + "'s view"));
+      if (!e[2].is_null()) p.light = int(json_whole_number(e[2], kMaxDirectionIndex, what + "'s light"));
+      if (!e[3].is_null()) {
+        if (!e[3].is_number() || !std::isfinite(e[3].get<double>())) throw Error(what + "'s turntable_deg must be a number");
+        p.turntable_deg = e[3].get<double>();
+      }
+      h.planned->push_back(p);
+    }
+  }
 }
 
 void to_json(json& j, const RectifiedRecord& r) {
@@ -141,7 +170,7 @@ void to_json(json& j, const RectifiedRecord& r) {
 
 void from_json(const json& j, RectifiedRecord& r) {
   const std::string ctx = "rectified record";
-  r.index = json_field<long>(j, "index", ctx);
+  r.index = long(json_whole_field(j, "index", kMaxFrameIndex, ctx));
   r.source = json_field<std::string>(j, "source", ctx);
   const json cam = json_field_or<json>(j, "camera", nullptr, ctx);
   r.camera = cam.is_null() ? "" : json_field<std::string>(j, "camera", ctx);
@@ -154,6 +183,9 @@ void from_json(const json& j, RectifiedRecord& r) {
   r.mask = json_field<std::string>(j, "mask", ctx);
   if (r.accepted && (r.texture.empty() || r.mask.empty()))
     throw Error(ctx + ": an accepted record needs 'texture' and 'mask'");
+  for (const std::string* f : {&r.texture, &r.mask})
+    if (!f->empty() && (fs::path(*f).is_absolute() || f->find("..") != std::string::npos))
+      throw Error(ctx + ": '" + *f + "' must be a relative path inside the set");
   ImageQuality& q = r.quality;
   q.accepted = r.accepted;
   q.reason = r.reason;
@@ -174,7 +206,8 @@ void from_json(const json& j, RectifiedRecord& r) {
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b) r.homography(a, b) = h[size_t(a)][size_t(b)];
   auto opt_int = [&](const char* k) {
-    return j.contains(k) && !j[k].is_null() ? std::optional<int>(json_field<int>(j, k, ctx)) : std::nullopt;
+    return j.contains(k) && !j[k].is_null() ? std::optional<int>(int(json_whole_field(j, k, kMaxDirectionIndex, ctx)))
+                                            : std::nullopt;
   };
   auto opt_double = [&](const char* k) {
     return j.contains(k) && !j[k].is_null() ? std::optional<double>(json_field<double>(j, k, ctx)) : std::nullopt;
@@ -196,7 +229,8 @@ void from_json(const json& j, RectifiedRecord& r) {
   r.registration = json_field_or<std::string>(j, "registration", "frame", ctx);
   if (r.registration != "frame" && r.registration != "view")
     throw Error(ctx + ": registration must be \"frame\" or \"view\", not \"" + r.registration + "\"");
-  r.view_frames = opt_int("view_frames").value_or(0);
+  r.view_frames = j.contains("view_frames") && !j["view_frames"].is_null()
+                      ? long(json_whole_field(j, "view_frames", kMaxFrameIndex, ctx)) : 0;
   r.frame_deviation_px = opt_double("frame_deviation_px");
   const json frame_reason = json_field_or<json>(j, "frame_reason", nullptr, ctx);
   r.frame_reason = frame_reason.is_string() ? frame_reason.get<std::string>() : "";
@@ -210,27 +244,84 @@ void from_json(const json& j, RectifiedRecord& r) {
   r.seconds = json_field_or<double>(j, "seconds", 0.0, ctx);
 }
 
+namespace {
+
+// A file this writer names: "<6+ digits>.<ext>" in textures/ or masks/.
+bool written_by_us(const fs::path& file) {
+  const std::string stem = file.stem().string();
+  return stem.size() >= 6 && std::all_of(stem.begin(), stem.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+// Does `dir` hold anything a set would (a record list, or files in textures/ or masks/)?
+bool holds_set_files(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir / kRecords, ec)) return true;
+  for (const char* part : {"textures", "masks"})
+    if (fs::is_directory(dir / part, ec) && !fs::is_empty(dir / part, ec)) return true;
+  return false;
+}
+
+// --force on a set: its manifest and records, and in textures/ and masks/ only the files of
+// btfkit's naming (and those folders when that empties them). Anything else stays.
+void clear_set(const fs::path& dir) {
+  std::error_code ec;
+  for (const char* part : {"textures", "masks"}) {
+    remove_stale_temporaries(dir / part);
+    for (const auto& e : fs::directory_iterator(dir / part, ec))
+      if (e.is_regular_file(ec) && written_by_us(e.path())) fs::remove(e.path(), ec);
+    if (fs::is_directory(dir / part, ec) && fs::is_empty(dir / part, ec)) fs::remove(dir / part, ec);
+  }
+  for (const char* part : {kRecords, kManifest})
+    if (fs::remove(dir / part, ec); ec) throw FileError(dir / part, "cannot remove: " + ec.message());
+}
+
+// The source as a place: "./s", "s" and "s/" are the same session.
+json comparable(const RectifiedSetHeader& h) {
+  json j = identity(h);
+  j["source"] = resolved_path(h.source).string();
+  return j;
+}
+
+}  // namespace
+
 RectifiedSetWriter::RectifiedSetWriter(const fs::path& dir, RectifiedSetHeader header, bool force)
     : dir_(dir), header_(std::move(header)) {
   if (header_.created_utc.empty()) header_.created_utc = utc_timestamp();
   const fs::path manifest = dir_ / kManifest;
-  if (fs::exists(manifest) && !force) {
-    const RectifiedSet previous = read_rectified_set(dir_, true);
-    if (identity(previous.header) != identity(header_))
+  const bool is_set = fs::exists(manifest);
+  RectifiedSetHeader previous;
+  if (is_set) {
+    // Only a set's manifest lets --force clear (or a re-run continue) the directory.
+    previous = read_json_file_as<RectifiedSetHeader>(manifest);
+    if (!force && comparable(previous) != comparable(header_))
       throw FileError(dir_, "holds a rectified set made from another source or with other settings "
                             "(board, texture frame, camera or format); use a new --out or --force");
-    existing_ = previous.records;
+  } else if (holds_set_files(dir_)) {
+    throw FileError(dir_, "holds records.jsonl, textures/ or masks/ but no manifest.json: not a btfkit rectified "
+                          "set, so nothing there is touched" + std::string(force ? ", even with --force" : "") +
+                          "; choose another --out");
+  }
+  if (is_set && !force) {
+    // Continuing: a record torn by a crash is cut off (its image is done again), and temporaries
+    // of images being written then are removed.
+    drop_truncated_last_line(dir_ / kRecords);
+    for (const char* part : {"textures", "masks"}) remove_stale_temporaries(dir_ / part);
+    existing_ = read_rectified_set(dir_, true).records;
     for (const auto& r : existing_) done_.insert(r.index);
-  } else {
-    if (force) {
-      std::error_code ec;
-      for (const char* part : {kManifest, kRecords, "textures", "masks"}) fs::remove_all(dir_ / part, ec);
+    if (header_.planned != previous.planned) {  // the source holds more (or says so for the first time)
+      header_.created_utc = previous.created_utc;
+      write_json_file(manifest, json(header_));
     }
+  } else {
+    if (is_set) clear_set(dir_);
+    const bool created = !fs::exists(dir_);
     std::error_code ec;
     fs::create_directories(dir_ / "textures", ec);
     fs::create_directories(dir_ / "masks", ec);
     if (ec) throw FileError(dir_, "cannot create directory: " + ec.message());
     write_json_file(manifest, json(header_));
+    fsync_path(dir_);
+    if (created) fsync_parent_of(dir_);  // the new directory's own entry
   }
   records_ = std::make_unique<JsonlAppender>(dir_ / kRecords);
 }
@@ -257,6 +348,51 @@ RectifiedRecord RectifiedSetWriter::write(RectifiedRecord record, const Image* t
   return record;
 }
 
+std::optional<std::vector<PlannedImage>> missing_images(const RectifiedSet& set) {
+  if (!set.header.planned) return std::nullopt;
+  std::set<long> recorded;
+  for (const auto& r : set.records) recorded.insert(r.index);
+  std::vector<PlannedImage> missing;
+  for (const PlannedImage& p : *set.header.planned)
+    if (!recorded.count(p.index)) missing.push_back(p);
+  std::sort(missing.begin(), missing.end(), [](const auto& a, const auto& b) { return a.index < b.index; });
+  return missing;
+}
+
+namespace {
+
+// "3", "3 and 4", "0-11, 14 and 20": runs of three or more consecutive numbers shortened.
+std::string number_list(const std::set<int>& values) {
+  std::vector<std::string> runs;
+  for (auto it = values.begin(); it != values.end();) {
+    int first = *it, last = *it;
+    for (++it; it != values.end() && *it == last + 1; ++it) last = *it;
+    if (last - first >= 2) {
+      runs.push_back(std::to_string(first) + "-" + std::to_string(last));
+    } else {
+      for (int v = first; v <= last; ++v) runs.push_back(std::to_string(v));
+    }
+  }
+  std::string out;
+  for (size_t k = 0; k < runs.size(); ++k)
+    out += (k == 0 ? "" : k + 1 == runs.size() ? " and " : ", ") + runs[k];
+  return out;
+}
+
+}  // namespace
+
+std::string describe_missing(const std::vector<PlannedImage>& missing) {
+  std::set<int> views, lights;
+  for (const PlannedImage& p : missing) {
+    if (p.view) views.insert(*p.view);
+    if (p.light) lights.insert(*p.light);
+  }
+  std::string out;
+  if (!views.empty()) out += std::string(views.size() == 1 ? "view " : "views ") + number_list(views);
+  if (!lights.empty()) out += std::string(out.empty() ? "" : "; ") + (lights.size() == 1 ? "light " : "lights ") + number_list(lights);
+  return out.empty() ? "images without a view or light" : out;
+}
+
 RectifiedSet read_rectified_set(const fs::path& dir, bool check_files) {
   RectifiedSet s;
   s.dir = dir;
@@ -272,9 +408,11 @@ RectifiedSet read_rectified_set(const fs::path& dir, bool check_files) {
     if (!j.contains("camera") && s.header.cameras.size() == 1) r.camera = s.header.cameras.begin()->first;
     if (!seen.insert(r.index).second) throw Error("image " + std::to_string(r.index) + " is recorded twice");
     if (check_files && r.accepted)
-      for (const auto& f : {r.texture, r.mask})
-        if (!fs::exists(dir / f))
-          throw FileError(dir / f, "missing (recorded at " + records.string() + ":" + std::to_string(line_no) + ")");
+      for (const auto& f : {r.texture, r.mask}) {
+        const std::string where = " (recorded at " + records.string() + ":" + std::to_string(line_no) + ")";
+        if (!fs::exists(dir / f)) throw FileError(dir / f, "missing" + where);
+        if (!path_within(dir / f, dir)) throw FileError(dir / f, "leads outside the set (a symbolic link?)" + where);
+      }
     s.records.push_back(std::move(r));
   });
   return s;

@@ -29,6 +29,14 @@ class JsonlAppender;
 
 namespace btfkit::rectify {
 
+// An image the source holds, as rectify found it: what a complete set has a record of.
+struct PlannedImage {
+  long index = 0;
+  std::optional<int> view, light;
+  std::optional<double> turntable_deg;
+  bool operator==(const PlannedImage&) const = default;
+};
+
 struct RectifiedSetHeader {
   std::string source_kind;  // "session" or "images"
   std::string source;       // the session directory or the image directory / pattern, as given
@@ -51,6 +59,9 @@ struct RectifiedSetHeader {
   nlohmann::json radiometry;
   nlohmann::json options = nlohmann::json::object();  // the rectification settings used
   std::string created_utc;
+  // Every image of the source (updated when a re-run finds more, as a session still being
+  // captured has). None: a set written before 2026-12-17, which did not say.
+  std::optional<std::vector<PlannedImage>> planned;
 
   const CameraModel* camera_of(const std::string& id) const;  // null when it has no model
 };
@@ -134,6 +145,12 @@ struct RectifiedSet {
   RectifiedSetHeader header;
   std::vector<RectifiedRecord> records;  // in the order written
 };
+
+// The planned images without a record (a rectify that was stopped), in index order; none when
+// the set does not list its plan.
+std::optional<std::vector<PlannedImage>> missing_images(const RectifiedSet& set);
+// "views 3, 4 and 7; lights 0-11" for people: the views and lights that `missing` touch.
+std::string describe_missing(const std::vector<PlannedImage>& missing);
 
 // Reads and validates; with check_files, every accepted record's texture and mask must exist.
 // Reads version 1 sets (one "camera" for all images) too: that model becomes camera "camera" and

@@ -69,6 +69,10 @@ GreyU8 detector_input(const Image& photo, int threads, int step) {
 }
 
 GreyU8 detector_input(const Image& photo, int threads, int step, const PixelBox& box) {
+  if (photo.width < kMinPhotoSide || photo.height < kMinPhotoSide)
+    throw Error("the image is " + std::to_string(photo.width) + "x" + std::to_string(photo.height) +
+                " pixels: too small to measure (the minimum is " + std::to_string(kMinPhotoSide) + "x" +
+                std::to_string(kMinPhotoSide) + ")");
   step = std::max(1, step);
   if (!(box.x0 >= 0 && box.y0 >= 0 && box.width > 0 && box.height > 0 && box.x0 + box.width <= photo.width &&
         box.y0 + box.height <= photo.height))

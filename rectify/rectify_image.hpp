@@ -138,6 +138,9 @@ class Rectifier {
   BoardCornerFinder finder_;
 };
 
+// The smallest photo side, in pixels, that tags are looked for in (a tag needs 10+ pixels across).
+constexpr int kMinPhotoSide = 32;
+
 // Linear luminance (Rec. 709 weights) of pixel k of an RGB (or grey) image.
 float luminance_at(const Image& photo, size_t pixel);
 // The detector's 8-bit input: linear luminance scaled so the 99.9th percentile maps to 255 (no

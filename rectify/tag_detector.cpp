@@ -1,5 +1,7 @@
 #include "rectify/tag_detector.hpp"
 
+#include <algorithm>
+
 #include <apriltag.h>
 #include <tag16h5.h>
 #include <tag25h9.h>
@@ -80,7 +82,9 @@ std::vector<TagDetection> TagDetector::detect(const GreyU8& image) {
 }
 
 std::vector<TagDetection> TagDetector::detect(const GreyU8& image, float decimate) {
-  impl_->detector->quad_decimate = std::max(1.0f, decimate);
+  const int side = std::min(image.width, image.height);
+  if (side < kMinDetectorSide) return {};
+  impl_->detector->quad_decimate = std::clamp(decimate, 1.0f, float(side / kMinDetectorSide));
   impl_->detector->refine_edges = options_.refine_edges;
   image_u8_t im{image.width, image.height, image.width,
                 const_cast<uint8_t*>(image.pixels.data())};

@@ -37,6 +37,9 @@ struct GreyU8 {
   std::vector<unsigned char> pixels;
 };
 
+// The smallest image side, in pixels, the detector is run on.
+constexpr int kMinDetectorSide = 16;
+
 class TagDetector {
  public:
   // Throws btfkit::Error for an unknown family.
@@ -46,7 +49,9 @@ class TagDetector {
   TagDetector& operator=(const TagDetector&) = delete;
 
   // All detections the library makes, unfiltered; see accept() for the option-based filter.
-  // Not thread-safe: use one detector per thread.
+  // Not thread-safe: use one detector per thread. Images narrower or lower than
+  // kMinDetectorSide give none (apriltag 3.3 crashes on them); decimation is reduced so that the
+  // decimated image keeps that size.
   std::vector<TagDetection> detect(const GreyU8& image);
   // The same at another quad_decimate than the options' (for a second, finer look).
   std::vector<TagDetection> detect(const GreyU8& image, float decimate);

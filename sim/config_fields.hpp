@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.hpp"
+#include "core/json_io.hpp"
 
 namespace btfkit::sim {
 
@@ -35,7 +36,7 @@ class ConfigFields {
     try {
       out = it->get<T>();
     } catch (const nlohmann::json::exception& e) {
-      throw Error("sim config: field '" + prefix() + key + "': " + e.what());
+      throw Error("sim config: field '" + prefix() + key + "': " + json_error_text(e));
     }
   }
   // The value at `key`, or null if absent; marks the key as known.

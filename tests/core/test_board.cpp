@@ -95,6 +95,13 @@ TEST_CASE("board file errors name the file, the line or the field", "[core][boar
     std::ofstream(path) << j.dump();
     REQUIRE_THROWS_WITH(load_board(path), Contains("tags[0]") && Contains("4 points"));
   }
+  SECTION("a tag id that would wrap") {
+    nlohmann::json j = make_ring_board({});
+    j["tags"][2]["id"] = 4294967896u;  // became 600 when read as an int
+    std::ofstream(path) << j.dump();
+    REQUIRE_THROWS_WITH(load_board(path), Contains("board.json") && Contains("tags[2]") &&
+                                              Contains("field 'id' must be a whole number from 0 to 1048576"));
+  }
   SECTION("missing file") {
     REQUIRE_THROWS_WITH(load_board(dir.path / "nope.json"), Contains("nope.json"));
   }

@@ -33,6 +33,32 @@ TEST_CASE("JSON Lines: records with line numbers, truncation and bad records rep
                     Contains("r.jsonl:1:") && Contains("missing field 'b'"));
 }
 
+TEST_CASE("JSON nested too deep is refused with the file named, at any reader", "[core][json][hostile]") {
+  test::TempDir dir("json-deep");
+  // A million levels overflowed the stack when the value was copied; 257 is one past the limit.
+  for (size_t depth : {size_t(kMaxJsonDepth + 1), size_t(1000000)}) {
+    const std::string deep = std::string(depth, '[') + std::string(depth, ']');
+    std::ofstream(dir / "deep.json") << "{\"a\": " << deep << "}";
+    CHECK_THROWS_WITH(read_json_file(dir / "deep.json"), Contains("deep.json") && Contains("nested deeper than 256"));
+    std::ofstream(dir / "r.jsonl") << "{\"a\": 1}\n{\"truth\": " << deep << "}\n";
+    CHECK_THROWS_WITH(for_each_jsonl_record(dir / "r.jsonl", [](long, const nlohmann::json&) {}),
+                      Contains("r.jsonl:2:") && Contains("nested deeper"));
+  }
+  // The limit itself is accepted: the whole document, object included, is 256 deep.
+  const size_t ok = kMaxJsonDepth - 1;
+  std::ofstream(dir / "ok.json") << "{\"a\": " << std::string(ok, '[') << std::string(ok, ']') << "}";
+  CHECK(read_json_file(dir / "ok.json").contains("a"));
+}
+
+TEST_CASE("whole numbers are read strictly: no fractions, signs, booleans or wrap-around", "[core][json][hostile]") {
+  const auto j = nlohmann::json::parse(R"({"i": 7, "f": 0.7, "neg": -1, "b": true, "s": "3", "big": 4294967296})");
+  CHECK(json_whole_field(j, "i", 10, "rec") == 7);
+  for (const char* key : {"f", "neg", "b", "s"})
+    CHECK_THROWS_WITH(json_whole_field(j, key, 10, "rec"), Contains(std::string("rec: field '") + key + "' must be a whole number from 0 to 10"));
+  CHECK_THROWS_WITH(json_whole_field(j, "big", 4294967295u, "rec"), Contains("not 4294967296"));
+  CHECK_THROWS_WITH(json_whole_field(j, "absent", 10, "rec"), Contains("missing field 'absent'"));
+}
+
 TEST_CASE("json_field names the field and the type problem", "[core][json]") {
   const auto j = nlohmann::json::parse(R"({"n": "x", "v": [1, 2]})");
   CHECK_THROWS_WITH(json_field<int>(j, "n", "thing"), Contains("thing: field 'n'"));

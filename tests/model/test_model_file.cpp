@@ -1,10 +1,14 @@
 // The model file round trip, its errors, and synthesis at sampled directions.
+#include <cmath>
 #include <cstring>
+#include <functional>
 #include <fstream>
 
 #include <catch2/catch.hpp>
 
+#include "core/checksum.hpp"
 #include "core/direction.hpp"
+#include "core/json_io.hpp"
 #include "model/btf_data.hpp"
 #include "model/model_file.hpp"
 #include "model/synthesis.hpp"
@@ -35,6 +39,26 @@ Model small_model(Index texel_rank = 0) {
   m.tt = decompose(D, o);
   m.metadata = {{"source", "test"}};
   return m;
+}
+
+std::uint64_t header_length(const std::string& bytes) {
+  std::uint64_t n = 0;
+  std::memcpy(&n, bytes.data() + 8, 8);  // little-endian, as this machine
+  return n;
+}
+
+// The file with its header changed by `edit`, the arrays where they were (the header must still
+// fit before data_offset). `recheck` recomputes the checksum, for edits of the array data.
+std::string with_header(const std::string& bytes, const std::function<void(nlohmann::json&)>& edit) {
+  nlohmann::json h = nlohmann::json::parse(bytes.substr(16, header_length(bytes)));
+  const size_t data_start = h["data_offset"];
+  edit(h);
+  const std::string text = h.dump();
+  REQUIRE(16 + text.size() <= data_start);
+  std::string out = bytes.substr(0, 16) + text + std::string(data_start - 16 - text.size(), '\0') + bytes.substr(data_start);
+  const std::uint64_t n = text.size();
+  std::memcpy(out.data() + 8, &n, 8);
+  return out;
 }
 
 }  // namespace
@@ -79,6 +103,75 @@ TEST_CASE("model file errors: not a model, truncated, corrupt", "[model][file]")
   std::ofstream(dir / "head.btfm", std::ios::binary) << bytes.substr(0, 40);
   CHECK_THROWS_WITH(load_model(dir / "head.btfm"), Contains("truncated"));
   CHECK_THROWS_WITH(load_model(dir / "none.btfm"), Contains("none.btfm"));
+}
+
+TEST_CASE("model file: hostile headers are refused before any array is read", "[model][file][hostile]") {
+  test::TempDir dir("model-hostile");
+  save_model(dir / "m.btfm", small_model(6));
+  const std::string good = test::slurp(dir / "m.btfm");
+  auto refused = [&](const std::string& bytes, const std::string& message) {
+    std::ofstream(dir / "bad.btfm", std::ios::binary | std::ios::trunc) << bytes;
+    CHECK_THROWS_WITH(load_model(dir / "bad.btfm"), Contains("bad.btfm") && Contains(message));
+  };
+  auto blob = [](nlohmann::json& h, const char* name) -> nlohmann::json& {
+    for (auto& b : h["blobs"])
+      if (b["name"] == name) return b;
+    throw std::logic_error("no blob");
+  };
+  SECTION("a header length near 2^64 does not wrap") {
+    std::string b = good;
+    const std::uint64_t n = ~std::uint64_t(0) - 7;
+    std::memcpy(b.data() + 8, &n, 8);
+    refused(b, "header runs past the end");
+  }
+  SECTION("offsets that wrap, point before the arrays or into the header") {
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "core")["offset"] = ~std::uint64_t(0) - 7; }), "field 'offset' must be a whole number");
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "core")["offset"] = -8; }), "field 'offset' must be a whole number");
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "core")["offset"] = 16; }), "lies outside the file's array data");
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "U_view")["offset"] = good.size() - 4; }), "lies outside the file's array data");
+    refused(with_header(good, [&](nlohmann::json& h) { h["data_offset"] = 16; }), "lies inside the header");
+  }
+  SECTION("sizes: negative, zero, and products that would wrap") {
+    refused(with_header(good, [&](nlohmann::json& h) { h["texture"]["width"] = -5; }), "field 'width' must be a whole number");
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "core")["shape"] = {-1, -3, 6}; }), "a dimension must be a whole number");
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "core")["shape"] = {1000, 1000, 1000}; }), "larger than the file");
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "core")["shape"] = {3, 0, 6}; }), "a dimension is 0");
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "core")["bytes"] = 8; }), "bytes do not hold its shape");
+  }
+  SECTION("dtype is checked and the array list must be a list") {
+    for (const char* dtype : {"<f8", ">f4"})
+      refused(with_header(good, [&](nlohmann::json& h) { blob(h, "U_illum")["dtype"] = dtype; }), "array 'U_illum': dtype must be");
+    refused(with_header(good, [&](nlohmann::json& h) { blob(h, "U_illum").erase("dtype"); }), "dtype must be");
+    refused(with_header(good, [&](nlohmann::json& h) {
+              nlohmann::json o = nlohmann::json::object();
+              for (auto& b : h["blobs"]) o[b["name"].get<std::string>()] = b;
+              h["blobs"] = o;
+            }),
+            "'blobs' must be an array");
+  }
+  SECTION("NaN or Inf in an array, with a checksum that matches") {
+    for (float bad : {std::nanf(""), INFINITY}) {
+      std::string b = good;
+      const nlohmann::json h = nlohmann::json::parse(b.substr(16, header_length(b)));
+      size_t offset = 0;
+      for (const auto& x : h["blobs"])
+        if (x["name"] == "U_texel") offset = x["offset"].get<size_t>() + 4 * 7;
+      std::memcpy(b.data() + offset, &bad, 4);
+      const size_t data_start = h["data_offset"];
+      const std::string sum = sha256_hex(std::string_view(b).substr(data_start));
+      refused(with_header(b, [&](nlohmann::json& j) { j["sha256"] = sum; }), "array 'U_texel' holds a value that is not finite (element 7)");
+    }
+  }
+  SECTION("metadata nested a million deep") {
+    const std::string deep = "{\"format\":\"btfkit-model\",\"metadata\":" + std::string(1000000, '[') + std::string(1000000, ']') + "}";
+    std::string b = good.substr(0, 16) + deep;
+    const std::uint64_t n = deep.size();
+    std::memcpy(b.data() + 8, &n, 8);
+    refused(b, "nested deeper than 256 levels");
+  }
+  // The unedited file still loads: the helper itself breaks nothing.
+  std::ofstream(dir / "same.btfm", std::ios::binary) << with_header(good, [](nlohmann::json&) {});
+  CHECK(load_model(dir / "same.btfm").tt.U_texel == load_model(dir / "m.btfm").tt.U_texel);
 }
 
 TEST_CASE("synthesis at a sampled pair of directions is the model's reconstruction of that image", "[model][synthesis]") {
@@ -137,4 +230,29 @@ TEST_CASE("BTF assembly: one light is one direction, images that disagree are re
                                                       Catch::Matchers::Contains("a light per LED and angle"));
   images[1].light_dir = a;
   CHECK_NOTHROW(assemble_btf(images, 1, 2));
+}
+
+TEST_CASE("BTF assembly: a mask must match its texture exactly, and a texture the others", "[model][data][hostile]") {
+  test::TempDir dir("btf-masks");
+  save_image(Image(6, 4, 3, 0.5f), dir / "t.exr", {.depth = PixelDepth::Float});
+  save_image(Image(6, 4, 4, 0.5f), dir / "rgba.exr", {.depth = PixelDepth::Float});
+  save_image(Image(6, 4, 1, 1.0f), dir / "mask.png", {.depth = PixelDepth::U8, .transfer = Transfer::Linear});
+  save_image(Image(5, 4, 1, 1.0f), dir / "narrow.png", {.depth = PixelDepth::U8, .transfer = Transfer::Linear});
+  save_image(Image(6, 5, 1, 1.0f), dir / "tall.png", {.depth = PixelDepth::U8, .transfer = Transfer::Linear});
+  save_image(Image(6, 4, 3, 1.0f), dir / "rgb.png", {.depth = PixelDepth::U8, .transfer = Transfer::Linear});
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  auto with_mask = [&](const char* mask) {
+    return std::vector<BtfImage>{{0, 0, z, z, dir / "t.exr", dir / "mask.png", Transfer::Auto, {}},
+                                 {0, 1, z, Eigen::Vector3d(0.1, 0, 1).normalized(), dir / "t.exr", dir / mask, Transfer::Auto, {}}};
+  };
+  CHECK(assemble_btf(with_mask("mask.png"), 1, 2).filled_values == 0);
+  // A smaller mask was read out of bounds; larger or 3-channel ones were misread.
+  for (const char* bad : {"narrow.png", "tall.png", "rgb.png"})
+    CHECK_THROWS_WITH(assemble_btf(with_mask(bad), 1, 2),
+                      Contains(bad) && Contains("the mask of a 6x4 texture must be 6x4, 1 channel"));
+  // Channels differ, sizes agree: the message says both, and names the first texture.
+  std::vector<BtfImage> images = with_mask("mask.png");
+  images[1].texture = dir / "rgba.exr";
+  CHECK_THROWS_WITH(assemble_btf(images, 1, 2), Contains("rgba.exr: is 6x4, 4 channels but") &&
+                                                    Contains("t.exr is 6x4, 3 channels"));
 }
