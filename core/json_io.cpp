@@ -6,11 +6,9 @@
 
 namespace btfkit {
 
-namespace {
-
 // nlohmann's parser keeps its own stack, but copying or comparing a value recurses once per
 // level: a file nested a million deep would overflow the stack later. Refuse it while parsing.
-nlohmann::json parse_depth_limited(std::string_view text) {
+nlohmann::json parse_json_limited(std::string_view text) {
   const nlohmann::json::parser_callback_t limit = [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
     if (depth > kMaxJsonDepth)
       throw Error("JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
@@ -19,14 +17,10 @@ nlohmann::json parse_depth_limited(std::string_view text) {
   return nlohmann::json::parse(text, limit);
 }
 
-}  // namespace
-
-nlohmann::json parse_json_limited(std::string_view text) { return parse_depth_limited(text); }
-
 nlohmann::json read_json_file(const std::filesystem::path& path) {
   std::string text = read_file(path);
   try {
-    return parse_depth_limited(text);
+    return parse_json_limited(text);
   } catch (const Error& e) {
     throw FileError(path, e.what());
   } catch (const nlohmann::json::parse_error& e) {
@@ -38,7 +32,7 @@ nlohmann::json read_json_file(const std::filesystem::path& path) {
 
 nlohmann::json parse_json_text(const std::string& text) {
   try {
-    return parse_depth_limited(text);
+    return parse_json_limited(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(std::string("invalid JSON: ") + json_error_text(e));
   }
