@@ -18,7 +18,7 @@ struct CapturePlan {
   std::vector<double> exposures_us{20000};    // the bracket, per LED (HDR when several)
   int dark_frames = 0;                        // per view and exposure, with every LED off
 
-  long frames_per_view() const { return long(exposures_us.size()) * (dark_frames + lights); }
+  long frames_per_view() const { return long(exposures_us.size()) * (long(dark_frames) + lights); }
   long frame_count() const { return long(views.size()) * frames_per_view(); }
   void validate() const;  // throws Error: no views, no exposures, a non-positive exposure, ...
 };

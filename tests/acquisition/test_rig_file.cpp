@@ -2,6 +2,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "acquisition/capture_plan.hpp"
 #include "acquisition/gpio_dome.hpp"
 #include "acquisition/gpio_turntable.hpp"
 #include "acquisition/rig_file.hpp"
@@ -15,6 +16,20 @@ using Catch::Matchers::Contains;
 
 namespace {
 const std::filesystem::path kRigs = std::filesystem::path(BTFKIT_SOURCE_DIR) / "examples" / "rigs";
+}
+
+TEST_CASE("capture plans too large to take are refused before they are scheduled", "[acquisition][rig][hostile]") {
+  CapturePlan p;
+  p.views = {{0, 0}, {0, 90}};
+  p.lights = 24;
+  p.dark_frames = 2147483647;  // counts that wrapped an int when added to the lights
+  CHECK_THROWS_WITH(schedule(p), Contains("capture plan: ") && Contains("frames, more than the 100000000 a session may hold"));
+  p.dark_frames = 0;
+  p.lights = 70000;
+  CHECK_THROWS_WITH(schedule(p), Contains("more than 65535 lights or views"));
+  p.lights = 24;
+  p.exposures_us = {1000, 4000};
+  CHECK(schedule(p).size() == 96);
 }
 
 TEST_CASE("rig files: the example simulated rig", "[acquisition][rig]") {

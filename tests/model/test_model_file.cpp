@@ -232,6 +232,17 @@ TEST_CASE("BTF assembly: one light is one direction, images that disagree are re
   CHECK_NOTHROW(assemble_btf(images, 1, 2));
 }
 
+TEST_CASE("BTF assembly: a tensor larger than this machine's memory is refused before it is allocated", "[model][data][hostile]") {
+  test::TempDir dir("btf-huge");
+  save_image(Image(4, 3, 3, 0.5f), dir / "t.exr", {.depth = PixelDepth::Float});
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  // 36 values x 65535 lights x 65535 views x 4 bytes: 576 GiB, from one image record.
+  const std::vector<BtfImage> images = {{65534, 65534, z, z, dir / "t.exr", {}, Transfer::Auto, {}}};
+  CHECK_THROWS_WITH(assemble_btf(images, 65535, 65535),
+                    Contains("the data tensor (36 texel values x 65535 lights x 65535 views) would need 576.0 GiB") &&
+                        Contains("more than this machine's") && Contains("model fewer images"));
+}
+
 TEST_CASE("BTF assembly: a mask must match its texture exactly, and a texture the others", "[model][data][hostile]") {
   test::TempDir dir("btf-masks");
   save_image(Image(6, 4, 3, 0.5f), dir / "t.exr", {.depth = PixelDepth::Float});
