@@ -100,6 +100,7 @@ Command add_build_command(CLI::App& app) {
             if (!o->ranks.empty()) {
               if (o->target_error > 0) throw Error("build: give --ranks or --target-error, not both");
               // Strictly decimal whole numbers: "1e3" or "0x10" are refused, not read as 1 and 0.
+              const Error bad("build: --ranks must be three whole numbers texel,illum,view (0: full rank), not '" + o->ranks + "'");
               std::stringstream ss(o->ranks);
               std::string part;
               std::vector<long> r;
@@ -107,11 +108,11 @@ Command add_build_command(CLI::App& app) {
                 long v = -1;
                 const auto [end, ec] = std::from_chars(part.data(), part.data() + part.size(), v);
                 if (ec != std::errc() || end != part.data() + part.size() || v < 0)
-                  throw Error("build: --ranks must be three whole numbers texel,illum,view (0: full rank), not '" + o->ranks + "'");
+                  throw bad;
                 r.push_back(v);
               }
               if (r.size() != 3 || o->ranks.back() == ',')
-                throw Error("build: --ranks must be three whole numbers texel,illum,view (0: full rank), not '" + o->ranks + "'");
+                throw bad;
               d.texel_rank = r[0];
               d.illum_rank = r[1];
               d.view_rank = r[2];
