@@ -15,16 +15,30 @@ option(BTFKIT_WERROR "Treat warnings as errors (on in CI)" OFF)
 option(BTFKIT_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(BTFKIT_BUILD_BENCH "Build the benchmarks" ON)
 
-option(BTFKIT_SANITIZE "AddressSanitizer + UndefinedBehaviorSanitizer, asserts kept (scripts/sanitize.sh)" OFF)
+set(BTFKIT_SANITIZE "" CACHE STRING
+    "address: AddressSanitizer + UndefinedBehaviorSanitizer; thread: ThreadSanitizer; empty: none (scripts/sanitize.sh)")
+option(BTFKIT_FUZZ "libFuzzer targets in tests/fuzz/ (clang; with BTFKIT_SANITIZE; docs/fuzzing.md)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
 if(BTFKIT_WERROR)
   add_compile_options(-Werror)
 endif()
-if(BTFKIT_SANITIZE)
+if(BTFKIT_SANITIZE STREQUAL "address")
   # Any undefined behaviour is an error (no recovery), so a test that meets it fails.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+elseif(BTFKIT_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(BTFKIT_SANITIZE)  # not empty, OFF or another of CMake's false values
+  message(FATAL_ERROR "BTFKIT_SANITIZE is '${BTFKIT_SANITIZE}': it takes address, thread or nothing")
+endif()
+if(BTFKIT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT BTFKIT_SANITIZE STREQUAL "address")
+    message(FATAL_ERROR "BTFKIT_FUZZ needs clang (CXX=clang++) and BTFKIT_SANITIZE=address: scripts/sanitize.sh sets both")
+  endif()
+  # Coverage for libFuzzer in every library; only the fuzz targets link libFuzzer itself.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Threads REQUIRED)
@@ -32,6 +46,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenImageIO REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenSSL REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(apriltag REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Ceres REQUIRED)
@@ -51,7 +66,7 @@ function(btfkit_module name)
 endfunction()
 
 btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
-                        OpenSSL::Crypto PkgConfig::LIBZIP Threads::Threads)
+                        OpenSSL::Crypto ZLIB::ZLIB PkgConfig::LIBZIP Threads::Threads)
 # The V4L2 camera uses the kernel's ioctls directly (linux/videodev2.h); see docs/camera-v4l2.md.
 btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD Threads::Threads)
 btfkit_module(model DEPS btfkit_core Eigen3::Eigen)
@@ -59,6 +74,12 @@ btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres opencv_co
 # OpenCV: the chessboard detector and calibrateCamera, the independent answer beside btfkit's.
 btfkit_module(calibration DEPS btfkit_rectify btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
 btfkit_module(sim DEPS btfkit_acquisition btfkit_core apriltag::apriltag apriltag::apriltag-utils)
+if(BTFKIT_SANITIZE STREQUAL "address")
+  # The renderer's inner loops (per sample: the lens, the height field, the blur) read no outside
+  # input, and under AddressSanitizer they were most of the sanitized suite's time (docs/fuzzing.md):
+  # UBSan still checks them, and ThreadSanitizer their threads.
+  set_source_files_properties(sim/render.cpp sim/scene.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=address)
+endif()
 
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(btfkit ${cli_sources})
@@ -67,6 +88,9 @@ target_link_libraries(btfkit PRIVATE btfkit_calibration btfkit_model btfkit_rect
 if(BTFKIT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  if(BTFKIT_FUZZ)
+    add_subdirectory(tests/fuzz)
+  endif()
 endif()
 if(BTFKIT_BUILD_BENCH)
   add_subdirectory(bench)

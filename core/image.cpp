@@ -10,12 +10,12 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <limits>
 #include <mutex>
 #include <string_view>
 #include <system_error>
 
+#include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/png_chunks.hpp"
 
@@ -368,6 +368,17 @@ Image read_opened(OIIO::ImageInput& in, const std::filesystem::path& name, const
   return image;
 }
 
+// A PNG's colour chunks, once its structure and CRCs are checked: libpng would print its own
+// error for a truncated or damaged file on stderr before OpenImageIO's reached btfkit.
+PngColourChunks checked_png_chunks(std::string_view bytes, const std::filesystem::path& name) {
+  try {
+    check_png_chunks(bytes);
+  } catch (const Error& e) {
+    throw FileError(name, e.what());
+  }
+  return read_png_colour_chunks(bytes).value_or(PngColourChunks{});
+}
+
 // Keep alpha as stored: by default OIIO premultiplies PNG/TIFF colour by alpha on read.
 OIIO::ImageSpec read_config() {
   OIIO::ImageSpec config;
@@ -385,10 +396,7 @@ Image load_image(const std::filesystem::path& path, const ImageLoadOptions& opti
   auto in = OIIO::ImageInput::open(path.string(), &config);
   if (!in) throw FileError(path, one_line(OIIO::geterror(), "cannot open image"));
   std::optional<PngColourChunks> png;
-  if (std::string_view(in->format_name()) == "png") {
-    std::ifstream file(path, std::ios::binary);
-    png = read_png_colour_chunks(file).value_or(PngColourChunks{});
-  }
+  if (std::string_view(in->format_name()) == "png") png = checked_png_chunks(read_file(path), path);
   return read_opened(*in, path, options, png);
 }
 
@@ -405,7 +413,7 @@ Image decode_image(std::string_view bytes, const std::filesystem::path& name, co
   if (!in->set_ioproxy(&reader) || !in->open(name.string(), spec, config))
     throw FileError(name, one_line(in->geterror(), "cannot decode image"));
   std::optional<PngColourChunks> png;
-  if (std::string_view(in->format_name()) == "png") png = read_png_colour_chunks(bytes).value_or(PngColourChunks{});
+  if (std::string_view(in->format_name()) == "png") png = checked_png_chunks(bytes, name);
   return read_opened(*in, name, options, png);
 }
 

@@ -14,7 +14,15 @@ nlohmann::json parse_json_limited(std::string_view text) {
       throw Error("JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
     return true;
   };
-  return nlohmann::json::parse(text, limit);
+  try {
+    return nlohmann::json::parse(text, limit);
+  } catch (const nlohmann::json::parse_error&) {
+    throw;  // the readers add the line
+  } catch (const nlohmann::json::exception& e) {
+    // A number beyond a double (1e400): nlohmann's out_of_range, which no reader expected (found
+    // by fuzzing, docs/fuzzing.md).
+    throw Error(std::string("invalid JSON: ") + json_error_text(e));
+  }
 }
 
 nlohmann::json read_json_file(const std::filesystem::path& path) {

@@ -3,6 +3,9 @@
 #include <array>
 #include <cstdint>
 #include <streambuf>
+#include <string>
+
+#include <zlib.h>
 
 #include "core/error.hpp"
 
@@ -29,7 +32,37 @@ struct ViewBuffer : std::streambuf {
   }
 };
 
+// Calls chunk(type, whole chunk) for each chunk up to and including IEND. Throws Error if the
+// input is not a PNG signature followed by whole chunks up to IEND.
+template <class F>
+void for_each_chunk(std::string_view png, F&& chunk) {
+  if (!png.starts_with(kSignature)) throw Error("not a PNG: no PNG signature");
+  size_t at = kSignature.size();
+  while (true) {
+    if (png.size() - at < 12)
+      throw Error("truncated: the file ends at byte " + std::to_string(png.size()) + ", before the PNG's IEND chunk");
+    const std::uint32_t length = big_endian(reinterpret_cast<const unsigned char*>(png.data() + at));
+    const std::string_view type = png.substr(at + 4, 4);
+    if (length > kMaxLength) throw Error("damaged: the chunk at byte " + std::to_string(at) + " claims a length beyond PNG's");
+    if (png.size() - at - 12 < length)
+      throw Error("truncated: the file ends inside its " + std::string(type) + " chunk at byte " + std::to_string(at) +
+                  " (" + std::to_string(size_t(length) + 12 - (png.size() - at)) + " bytes of it are missing)");
+    chunk(type, png.substr(at, size_t(length) + 12), at);
+    at += size_t(length) + 12;
+    if (type == "IEND") return;
+  }
+}
+
 }  // namespace
+
+void check_png_chunks(std::string_view png) {
+  for_each_chunk(png, [](std::string_view type, std::string_view chunk, size_t at) {
+    const auto* p = reinterpret_cast<const unsigned char*>(chunk.data());
+    const uLong crc = crc32_z(crc32_z(0, nullptr, 0), p + 4, chunk.size() - 8);
+    if (crc != big_endian(p + chunk.size() - 4))
+      throw Error("damaged: its " + std::string(type) + " chunk at byte " + std::to_string(at) + " fails its CRC check");
+  });
+}
 
 std::optional<PngColourChunks> read_png_colour_chunks(std::istream& in) {
   std::array<char, 8> signature{};
@@ -61,19 +94,11 @@ std::optional<PngColourChunks> read_png_colour_chunks(std::string_view bytes) {
 }
 
 std::string strip_png_colour_chunks(std::string_view png) {
-  if (!png.starts_with(kSignature)) throw Error("not a PNG: no PNG signature");
   std::string out(kSignature);
-  size_t at = kSignature.size();
-  while (true) {
-    if (png.size() - at < 12) throw Error("not a PNG: it ends inside a chunk, before IEND");
-    const std::uint32_t length = big_endian(reinterpret_cast<const unsigned char*>(png.data() + at));
-    if (length > kMaxLength || png.size() - at - 12 < length)
-      throw Error("not a PNG: a chunk's length runs past the end of the file");
-    const std::string_view type = png.substr(at + 4, 4), chunk = png.substr(at, size_t(length) + 12);
+  for_each_chunk(png, [&](std::string_view type, std::string_view chunk, size_t) {
     if (!is_colour_chunk(type)) out += chunk;
-    at += chunk.size();
-    if (type == "IEND") return out;
-  }
+  });
+  return out;
 }
 
 }  // namespace btfkit

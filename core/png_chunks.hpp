@@ -20,6 +20,11 @@ struct PngColourChunks {
 std::optional<PngColourChunks> read_png_colour_chunks(std::istream& in);
 std::optional<PngColourChunks> read_png_colour_chunks(std::string_view bytes);
 
+// Throws btfkit::Error ("truncated: ...", "damaged: ...") unless `png` is a PNG signature followed
+// by whole chunks up to IEND, each passing its CRC check: image loading checks a PNG before
+// OpenImageIO decodes it (libpng prints its own errors to stderr, outside btfkit's one line).
+void check_png_chunks(std::string_view png);
+
 // The same PNG without its sRGB, iCCP, gAMA and cHRM chunks. Throws btfkit::Error if `png` is not
 // a PNG signature followed by whole chunks up to IEND.
 std::string strip_png_colour_chunks(std::string_view png);

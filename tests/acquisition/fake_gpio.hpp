@@ -12,9 +12,12 @@
 // Every change of a physical level is recorded with the simulated time, so tests can check that
 // two LEDs were never on together, count pulses and read directions.
 //
-// Not async-signal-safe (set_from_signal records history, which allocates): fine for tests that
-// raise() a signal synchronously on the test thread.
+// set_from_signal is async-signal-safe, as the kernel's line-value ioctl is: it sets the level
+// and notes the change in a fixed buffer, without allocating or calling on_change; the change
+// joins the history when the history is next read (ThreadSanitizer checks this).
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <deque>
@@ -105,10 +108,13 @@ class FakeGpio : public acquisition::GpioBackend {
   bool active_low(const std::string& chip, unsigned offset) { return line(chip, offset).active_low; }
   std::string consumer(const std::string& chip, unsigned offset) { return line(chip, offset).consumer; }
 
-  const std::vector<FakeLevelChange>& history() const { return history_; }
+  const std::vector<FakeLevelChange>& history() const {
+    record_signal_changes();
+    return history_;
+  }
   std::vector<FakeLevelChange> history_of(const std::string& chip, unsigned offset) const {
     std::vector<FakeLevelChange> h;
-    for (const auto& c : history_)
+    for (const auto& c : history())
       if (c.chip == chip && c.offset == offset) h.push_back(c);
     return h;
   }
@@ -118,7 +124,10 @@ class FakeGpio : public acquisition::GpioBackend {
     for (const auto& c : history_of(chip, offset)) n += c.level == 1;
     return n;
   }
-  void clear_history() { history_.clear(); }
+  void clear_history() {
+    record_signal_changes();
+    history_.clear();
+  }
 
   // Called after every recorded change (a simulated mechanism: a stepper, a switch).
   std::function<void(const FakeLevelChange&)> on_change;
@@ -184,6 +193,7 @@ class FakeGpio : public acquisition::GpioBackend {
     return acquisition::gpio_line_description(chip, offset, line(chip, offset).name);
   }
   void change_level(const std::string& chip, unsigned offset, LineState& l, int level) {
+    record_signal_changes();
     if (l.level == level) return;
     l.level = level;
     const FakeLevelChange change{clock_.now_ns(), chip, offset, level};
@@ -212,7 +222,8 @@ class FakeGpio : public acquisition::GpioBackend {
   class Output : public acquisition::GpioOutput {
    public:
     Output(FakeGpio& gpio, std::string chip, unsigned offset)
-        : gpio_(gpio), chip_(std::move(chip)), offset_(offset) {}
+        : gpio_(gpio), chip_(std::move(chip)), offset_(offset), chip_state_(&gpio_.chip_state(chip_)),
+          line_(&gpio_.line(chip_, offset_)) {}
     ~Output() override { gpio_.release(chip_, offset_); }
     void set(bool active) override {
       LineState& l = gpio_.line(chip_, offset_);
@@ -220,10 +231,17 @@ class FakeGpio : public acquisition::GpioBackend {
         throw acquisition::gpio_error(description(), active ? "set active" : "set inactive", EPERM);
       gpio_.change_level(chip_, offset_, l, active != l.active_low ? 1 : 0);
     }
+    // Only what a signal handler may do: no allocation (the line was found when requested).
     void set_from_signal(bool active) noexcept override {
-      try {
-        set(active);
-      } catch (...) {
+      LineState& l = *line_;
+      if (!l.requested || !l.output) return;
+      const int level = active != l.active_low ? 1 : 0;
+      if (l.level == level) return;
+      l.level = level;
+      const size_t n = gpio_.signal_count_.load();
+      if (n < gpio_.signal_changes_.size()) {
+        gpio_.signal_changes_[n] = {gpio_.clock_.now_ns(), chip_state_, offset_, level};
+        gpio_.signal_count_.store(n + 1);
       }
     }
     std::string description() const override { return gpio_.describe(chip_, offset_); }
@@ -232,6 +250,8 @@ class FakeGpio : public acquisition::GpioBackend {
     FakeGpio& gpio_;
     std::string chip_;
     unsigned offset_;
+    const ChipState* chip_state_;
+    LineState* line_;
   };
 
   class Input : public acquisition::GpioInput {
@@ -309,9 +329,26 @@ class FakeGpio : public acquisition::GpioBackend {
     std::string name_;
   };
 
+  // Changes made from a signal handler, recorded in order once read (record_signal_changes).
+  struct SignalChange {
+    std::int64_t t_ns;
+    const ChipState* chip;
+    unsigned offset;
+    int level;
+  };
+  void record_signal_changes() const {
+    for (size_t i = 0; i < signal_count_.load(); ++i) {
+      const SignalChange& c = signal_changes_[i];
+      history_.push_back({c.t_ns, c.chip->name, c.offset, c.level});
+    }
+    signal_count_.store(0);
+  }
+
   acquisition::GpioClock& clock_;
   std::vector<std::shared_ptr<ChipState>> chips_;
-  std::vector<FakeLevelChange> history_;
+  mutable std::vector<FakeLevelChange> history_;
+  std::array<SignalChange, 256> signal_changes_{};
+  mutable std::atomic<size_t> signal_count_{0};
 };
 
 }  // namespace btfkit::test

@@ -162,7 +162,10 @@ TEST_CASE("a second stop signal switches off again and exits with 128 plus the s
     std::raise(SIGINT);
     if (!stop_requested()) _exit(2);
     std::raise(SIGTERM);
-    _exit(3);  // not reached: the second signal exits
+    // Not reached: the second signal exits. (ThreadSanitizer defers a handler to the next call it
+    // intercepts, so give it one second of sleeps to run before calling this a failure.)
+    for (int i = 0; i < 100; ++i) usleep(10000);
+    _exit(3);
   });
   REQUIRE(WIFEXITED(r.status));
   CHECK(WEXITSTATUS(r.status) == 128 + SIGTERM);

@@ -84,6 +84,32 @@ TEST_CASE("photos too small to hold a tag are refused by size, not crashed on", 
   CHECK_THAT(d.err, StartsWith("btfkit: error: ") && Contains("too small to measure"));
 }
 
+TEST_CASE("a truncated or damaged PNG is one line of btfkit's, nothing of libpng's", "[cli][hostile]") {
+  btfkit::test::TempDir dir("cli-png");
+  btfkit::Image im(64, 48, 3);
+  for (size_t k = 0; k < im.pixels.size(); ++k) im.pixels[k] = float((k * 37) % 101) / 100.0f;
+  btfkit::save_image(im, dir / "whole.png");
+  const std::string png = btfkit::test::slurp(dir / "whole.png");
+  const size_t idat = png.find("IDAT");
+  REQUIRE(idat != std::string::npos);
+  std::string flipped = png;
+  flipped[idat + 20] = char(flipped[idat + 20] ^ 0xff);  // inside the compressed data
+  std::ofstream(dir / "cut.png", std::ios::binary) << png.substr(0, idat + 100);
+  std::ofstream(dir / "flipped.png", std::ios::binary) << flipped;
+  const std::string at = std::to_string(idat - 4);  // the chunk starts with its length
+  for (const auto& [file, says] :
+       {std::pair<std::string, std::string>{"cut.png", "truncated: the file ends inside its IDAT chunk at byte " + at},
+        {"flipped.png", "damaged: its IDAT chunk at byte " + at + " fails its CRC check"}}) {
+    const auto r = run("detect " + (dir / file).string(), dir.path);
+    INFO(r.err);
+    CHECK(r.code == 1);
+    // libpng (under OpenImageIO) printed "libpng error: IDAT: ..." on a line of its own before this.
+    CHECK_THAT(r.err, StartsWith("btfkit: error: " + (dir / file).string() + ": " + says));
+    CHECK_THAT(r.err, !Contains("libpng"));
+  }
+  CHECK_THAT(run("detect " + (dir / "whole.png").string(), dir.path).err, !Contains("libpng") && !Contains("error"));
+}
+
 TEST_CASE("thread counts, ranks and non-finite numbers are checked strictly", "[cli][hostile]") {
   btfkit::test::TempDir dir("cli-numbers");
   const std::string out = (dir / "r").string();

@@ -109,7 +109,8 @@ TEST_CASE("a turntable session: directions in the sample frame per frame, and a 
   REQUIRE(a["light_dirs"].size() == 7);
   for (const auto& [frame, t] : truth) {
     if (t["light_dir"].is_null()) continue;
-    const auto& rec = *std::find_if(records.begin(), records.end(), [&](const json& x) { return x["index"] == frame; });
+    const auto index = frame;  // clang 14 cannot capture a structured binding
+    const auto& rec = *std::find_if(records.begin(), records.end(), [&](const json& x) { return x["index"] == index; });
     if (rec["turntable_deg"] != 90.0) continue;
     double nearest = 180;
     for (const auto& d : a["light_dirs"]) nearest = std::min(nearest, angle_deg(d, t["light_dir"]));

@@ -9,6 +9,7 @@
 
 using namespace btfkit;
 using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
 
 TEST_CASE("JSON Lines: records with line numbers, truncation and bad records reported", "[core][json]") {
   test::TempDir dir("jsonl");
@@ -48,6 +49,18 @@ TEST_CASE("JSON nested too deep is refused with the file named, at any reader", 
   const size_t ok = kMaxJsonDepth - 1;
   std::ofstream(dir / "ok.json") << "{\"a\": " << std::string(ok, '[') << std::string(ok, ']') << "}";
   CHECK(read_json_file(dir / "ok.json").contains("a"));
+}
+
+TEST_CASE("a number beyond a double is a clean error naming the file, at any reader", "[core][json][hostile]") {
+  // Found by fuzz_json_readers: nlohmann's out_of_range (not a parse_error) escaped every reader.
+  test::TempDir dir("json-overflow");
+  std::ofstream(dir / "big.json") << "{\"a\": 9.8e68286929}";
+  CHECK_THROWS_AS(read_json_file(dir / "big.json"), FileError);
+  CHECK_THROWS_WITH(read_json_file(dir / "big.json"), StartsWith((dir / "big.json").string() + ": invalid JSON: ") &&
+                                                          Contains("number overflow"));
+  std::ofstream(dir / "r.jsonl") << "{\"a\": 1}\n{\"a\": -1e400}\n";
+  CHECK_THROWS_WITH(for_each_jsonl_record(dir / "r.jsonl", [](long, const nlohmann::json&) {}),
+                    Contains("r.jsonl:2: invalid JSON: ") && Contains("number overflow"));
 }
 
 TEST_CASE("whole numbers are read strictly: no fractions, signs, booleans or wrap-around", "[core][json][hostile]") {

@@ -17,6 +17,7 @@
 
 using namespace btfkit;
 using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
 using test::TempDir;
 namespace fs = std::filesystem;
 
@@ -123,14 +124,23 @@ TEST_CASE("PNG colour chunks: hostile input is refused or read no further", "[im
   // Cut inside a chunk: the reader keeps what it saw, the stripper refuses.
   const std::string cut = png.substr(0, png.size() - 20);
   CHECK(read_png_colour_chunks(cut));
-  CHECK_THROWS_WITH(strip_png_colour_chunks(cut), Contains("runs past the end") || Contains("ends inside a chunk"));
+  CHECK_THROWS_WITH(strip_png_colour_chunks(cut), Contains("truncated: the file ends inside its IDAT chunk"));
   // A length of 2^32 - 1 (beyond PNG's 2^31 - 1), which a naive skip would seek past: reading
   // stops there, before the sRGB chunk behind it.
   const std::string huge = with_chunk(png.substr(0, 33) + png.substr(33), be32(0xFFFFFFFFu) + "tEXt");
   const auto seen = read_png_colour_chunks(huge);
   REQUIRE(seen);
   CHECK_FALSE(seen->srgb);
-  CHECK_THROWS_WITH(strip_png_colour_chunks(huge), Contains("runs past the end"));
+  CHECK_THROWS_WITH(strip_png_colour_chunks(huge), Contains("damaged: the chunk at byte 33 claims a length beyond PNG's"));
+  // The check before decoding: whole chunks to IEND, each with its CRC (this file's own crc32).
+  CHECK_NOTHROW(check_png_chunks(png));
+  CHECK_NOTHROW(check_png_chunks(with_chunk(png, chunk("tEXt", "key"))));
+  CHECK_THROWS_WITH(check_png_chunks(cut), Contains("truncated: the file ends inside its IDAT chunk"));
+  CHECK_THROWS_WITH(check_png_chunks(png.substr(0, png.size() - 12)), Contains("before the PNG's IEND chunk"));
+  std::string bad_crc = png;
+  bad_crc[png.size() - 13] = char(bad_crc[png.size() - 13] ^ 1);  // the IDAT chunk's CRC, just before IEND
+  CHECK_THROWS_WITH(check_png_chunks(bad_crc), Contains("damaged: its IDAT chunk at byte") && Contains("fails its CRC check"));
+  CHECK_THROWS_WITH(decode_image(bad_crc, "z/a.png"), StartsWith("z/a.png: damaged: its IDAT chunk"));
   // gAMA of 0 is no gamma.
   CHECK_FALSE(read_png_colour_chunks(with_chunk(strip_png_colour_chunks(png), chunk("gAMA", be32(0))))->gamma);
 }
