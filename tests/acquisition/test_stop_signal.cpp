@@ -1,9 +1,11 @@
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <csignal>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
@@ -155,21 +157,55 @@ TEST_CASE("a destroyed dome is no longer switched by the signal handler", "[gpio
   CHECK(rig.gpio.level(rig.chip, 0) == 1);
 }
 
+// The child of this test is a fresh process, the test binary itself running the hidden case
+// below: a process with threads (OpenImageIO's openvdb starts log4cplus's pool when it loads)
+// that forks gets, under ThreadSanitizer, a child whose signals are never delivered, which is not
+// what a capture sees.
 TEST_CASE("a second stop signal switches off again and exits with 128 plus the signal", "[gpio]") {
-  const auto r = run_child([](PipeTarget& target) {
-    SignalOffRegistration registration(target);
-    StopSignalGuard guard;
-    std::raise(SIGINT);
-    if (!stop_requested()) _exit(2);
-    std::raise(SIGTERM);
-    // Not reached: the second signal exits. (ThreadSanitizer defers a handler to the next call it
-    // intercepts, so give it one second of sleeps to run before calling this a failure.)
-    for (int i = 0; i < 100; ++i) usleep(10000);
-    _exit(3);
-  });
-  REQUIRE(WIFEXITED(r.status));
-  CHECK(WEXITSTATUS(r.status) == 128 + SIGTERM);
-  CHECK(r.bytes == "oo");  // switched off on each signal
+  int fds[2];
+  REQUIRE(pipe(fds) == 0);
+  const int dev_null = open("/dev/null", O_WRONLY);
+  REQUIRE(dev_null >= 0);
+  char exe[] = "/proc/self/exe";
+  char name[] = "child: a second stop signal";
+  std::vector<char*> argv{exe, name, nullptr};
+  std::string env_var = "BTFKIT_STOP_SIGNAL_PIPE=" + std::to_string(fds[1]);
+  std::vector<char*> envp{env_var.data()};  // and the sanitizers' options, and the rest
+  for (char** e = environ; *e != nullptr; ++e) envp.push_back(*e);
+  envp.push_back(nullptr);
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {  // only async-signal-safe calls until exec
+    close(fds[0]);
+    dup2(dev_null, 1);
+    execve(exe, argv.data(), envp.data());
+    _exit(98);
+  }
+  close(fds[1]);
+  close(dev_null);
+  std::string bytes;
+  char buf[64];
+  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;) bytes.append(buf, size_t(n));
+  close(fds[0]);
+  int status = 0;
+  REQUIRE(waitpid(pid, &status, 0) == pid);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 128 + SIGTERM);
+  CHECK(bytes == "oo");  // switched off on each signal
+}
+
+// Run only by the test above, in its own process (hidden: "[.]").
+TEST_CASE("child: a second stop signal", "[.][gpio]") {
+  const char* fd = std::getenv("BTFKIT_STOP_SIGNAL_PIPE");
+  REQUIRE(fd != nullptr);
+  PipeTarget target;
+  target.fd = std::atoi(fd);
+  SignalOffRegistration registration(target);
+  StopSignalGuard guard;
+  std::raise(SIGINT);
+  if (!stop_requested()) _exit(2);
+  std::raise(SIGTERM);
+  _exit(3);  // not reached: the second signal exits
 }
 
 TEST_CASE("abort inside the stop guard switches off before the process dies of SIGABRT", "[gpio]") {

@@ -103,7 +103,9 @@ TEST_CASE("btfkit rectify: each frame with its own camera's model, --camera for 
   const json m2 = json::parse(btfkit::test::slurp(shared / "manifest.json"));
   CHECK(m2["camera_source"] == "file");
   CHECK(m2["cameras"]["cam1"] == session["cameras"][0]["model"]);
-  for (const auto& img : json::parse(rs.out)["images"]) {
+  const json listed = json::parse(rs.out);  // named: a range-for over a temporary's element dangles
+  REQUIRE(listed["images"].size() == 2);
+  for (const auto& img : listed["images"]) {
     CHECK(img["camera"] == journal.at(img["index"].get<long>())["camera"]);  // still the camera that took it
     if (img["camera"] == "cam1")  // the wrong lens: its direction is measured visibly worse
       CHECK(img["truth"]["view_dir_error_deg"].get<double>() > 3 * own_error.at(img["index"]) + 0.02);

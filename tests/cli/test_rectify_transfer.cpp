@@ -115,7 +115,9 @@ TEST_CASE("rectify --images: 16-bit linear PNGs without colour information are l
   // The JSON says how each photo was decoded.
   const auto j = test::run_btfkit(rectify_photos(dir.path, "auto-json") + " --json -q", dir.path);
   REQUIRE(j.code == 0);
-  for (const auto& im : json::parse(j.out)["images"]) {
+  const json listed = json::parse(j.out);  // named: a range-for over a temporary's element dangles
+  REQUIRE(listed["images"].size() == 4);
+  for (const auto& im : listed["images"]) {
     CHECK(im["decoded"] == "linear (more than 8 bits, nothing declared)");
     CHECK(std::abs(im["edge_shift_px"].get<double>()) < 0.03);  // the right curve: no shift to speak of
   }
