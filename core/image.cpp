@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <limits>
 #include <mutex>
 #include <string_view>
@@ -386,28 +387,14 @@ OIIO::ImageSpec read_config() {
   return config;
 }
 
-}  // namespace
-
-Image load_image(const std::filesystem::path& path, const ImageLoadOptions& options) {
-  configure_oiio_once();
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw FileError(path, "no such file");
-  const OIIO::ImageSpec config = read_config();
-  auto in = OIIO::ImageInput::open(path.string(), &config);
-  if (!in) throw FileError(path, one_line(OIIO::geterror(), "cannot open image"));
-  std::optional<PngColourChunks> png;
-  if (std::string_view(in->format_name()) == "png") png = checked_png_chunks(read_file(path), path);
-  return read_opened(*in, path, options, png);
-}
-
-Image decode_image(std::string_view bytes, const std::filesystem::path& name, const ImageLoadOptions& options) {
-  configure_oiio_once();
+// Decodes `bytes` with the reader for `format` (an extension without its dot).
+Image decode_as(std::string_view bytes, const std::filesystem::path& name, const std::string& format,
+                const ImageLoadOptions& options) {
   OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
   const OIIO::ImageSpec config = read_config();
-  // The reader is chosen by the name's extension and reads through the proxy only. (OIIO 2.4's
-  // open(name, config, proxy) still looks for a file of that name; set_ioproxy does not.)
-  const std::string ext = name.extension().string();
-  auto in = OIIO::ImageInput::create(ext.empty() ? ext : ext.substr(1));
+  // The reader reads through the proxy only. (OIIO 2.4's open(name, config, proxy) still looks
+  // for a file of that name; set_ioproxy does not.)
+  auto in = OIIO::ImageInput::create(format);
   if (!in) throw FileError(name, one_line(OIIO::geterror(), "no image reader for this extension"));
   OIIO::ImageSpec spec;
   if (!in->set_ioproxy(&reader) || !in->open(name.string(), spec, config))
@@ -415,6 +402,32 @@ Image decode_image(std::string_view bytes, const std::filesystem::path& name, co
   std::optional<PngColourChunks> png;
   if (std::string_view(in->format_name()) == "png") png = checked_png_chunks(bytes, name);
   return read_opened(*in, name, options, png);
+}
+
+bool starts_like_png(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  char head[8] = {};
+  return in.read(head, 8) && read_png_colour_chunks(std::string_view(head, 8)).has_value();
+}
+
+}  // namespace
+
+Image load_image(const std::filesystem::path& path, const ImageLoadOptions& options) {
+  configure_oiio_once();
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw FileError(path, "no such file");
+  // A PNG is read once, checked whole (see checked_png_chunks), and decoded from memory.
+  if (starts_like_png(path)) return decode_as(read_file(path), path, "png", options);
+  const OIIO::ImageSpec config = read_config();
+  auto in = OIIO::ImageInput::open(path.string(), &config);
+  if (!in) throw FileError(path, one_line(OIIO::geterror(), "cannot open image"));
+  return read_opened(*in, path, options, std::nullopt);
+}
+
+Image decode_image(std::string_view bytes, const std::filesystem::path& name, const ImageLoadOptions& options) {
+  configure_oiio_once();
+  const std::string ext = name.extension().string();
+  return decode_as(bytes, name, ext.empty() ? ext : ext.substr(1), options);
 }
 
 // --- save ----------------------------------------------------------------------------------------
