@@ -37,8 +37,6 @@ if(BTFKIT_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT BTFKIT_SANITIZE STREQUAL "address")
     message(FATAL_ERROR "BTFKIT_FUZZ needs clang (CXX=clang++) and BTFKIT_SANITIZE=address: scripts/sanitize.sh sets both")
   endif()
-  # Coverage for libFuzzer in every library; only the fuzz targets link libFuzzer itself.
-  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Threads REQUIRED)
@@ -75,15 +73,28 @@ btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres opencv_co
 btfkit_module(calibration DEPS btfkit_rectify btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
 btfkit_module(sim DEPS btfkit_acquisition btfkit_core apriltag::apriltag apriltag::apriltag-utils)
 if(BTFKIT_SANITIZE STREQUAL "address")
-  # The renderer's inner loops (per sample: the lens, the height field, the blur) read no outside
-  # input, and under AddressSanitizer they were most of the sanitized suite's time (docs/fuzzing.md):
-  # UBSan still checks them, and ThreadSanitizer their threads.
-  set_source_files_properties(sim/render.cpp sim/scene.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=address)
+  # The simulator's inner loops (per sample: the lens, the scene's rays, the height field, the
+  # blur) read no outside input, and instrumented they were most of the sanitized suite's time
+  # (docs/fuzzing.md): they are built without the sanitizers (and the fuzzers' coverage); the
+  # release suite checks them against closed forms, and ThreadSanitizer their threads.
+  set_source_files_properties(sim/render.cpp sim/scene.cpp sim/material.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=all)
+endif()
+if(BTFKIT_FUZZ)
+  # libFuzzer's coverage only where the fuzz targets read (tests/fuzz/): the core, model and
+  # acquisition modules and the readers of the others. Everywhere it only slowed the sanitized
+  # suite (a light-calibration test took 107 s with it, 66 s without).
+  foreach(module core model acquisition)
+    target_compile_options(btfkit_${module} PRIVATE -fsanitize=fuzzer-no-link)
+  endforeach()
+  set_property(SOURCE rectify/rectified_set.cpp sim/sim_config.cpp sim/calibration_config.cpp sim/calibration_truth.cpp
+               APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 endif()
 
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(btfkit ${cli_sources})
 target_link_libraries(btfkit PRIVATE btfkit_calibration btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
+# Every command includes CLI11 and most nlohmann/json, both header-only and slow to parse.
+target_precompile_headers(btfkit PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
 
 if(BTFKIT_BUILD_TESTS)
   enable_testing()

@@ -11,17 +11,11 @@ seconds=${1:-3600}
 [[ $# -gt 0 ]] && shift
 targets=("$@")
 ((${#targets[@]})) || targets=(model_file json_readers image_decode zip_archive)
-build=$root/build-sanitize
-# Builds the fuzz targets (and nothing else) with the sanitizer build's settings.
+source "$root/scripts/sanitizer-build.sh"
 "$root/scripts/install-deps.sh"
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only" \
-  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DBTFKIT_BUILD_BENCH=OFF \
-  -DBTFKIT_SANITIZE=address -DBTFKIT_FUZZ=ON >/dev/null
 build_targets=()
-for t in "${targets[@]}"; do build_targets+=(--target "fuzz_$t"); done
-cmake --build "$build" -j "${BTFKIT_JOBS:-2}" "${build_targets[@]}"
-export ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-export LSAN_OPTIONS=suppressions=$root/scripts/lsan-suppressions.txt
+for t in "${targets[@]}"; do build_targets+=("fuzz_$t"); done
+sanitizer_build address "${build_targets[@]}"
 findings=$build/tests/fuzz/findings
 mkdir -p "$findings"
 for t in "${targets[@]}"; do

@@ -1,13 +1,18 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
+# Catch's main is Catch's whole implementation (about 20 s to compile): once, for every suite.
+add_library(btfkit_catch_main OBJECT catch_main.cpp)
+target_link_libraries(btfkit_catch_main PUBLIC Catch2::Catch2)
+
 # One test executable per module, sources mirroring the module folders; tests/support/ holds
-# header-only helpers.
+# header-only helpers. catch.hpp is precompiled once per suite: every test file includes it.
 function(btfkit_test_suite name)
   cmake_parse_arguments(T "RUNS_BINARY" "" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
-  add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/catch_main.cpp)
-  target_link_libraries(test_${name} PRIVATE ${T_DEPS} Catch2::Catch2)
+  add_executable(test_${name} ${sources})
+  target_link_libraries(test_${name} PRIVATE ${T_DEPS} btfkit_catch_main Catch2::Catch2)
+  target_precompile_headers(test_${name} PRIVATE <catch2/catch.hpp>)
   target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(test_${name} PRIVATE BTFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Suites that run the btfkit command need it built first; the others build without it.
