@@ -162,36 +162,26 @@ TEST_CASE("a destroyed dome is no longer switched by the signal handler", "[gpio
 // that forks gets, under ThreadSanitizer, a child whose signals are never delivered, which is not
 // what a capture sees.
 TEST_CASE("a second stop signal switches off again and exits with 128 plus the signal", "[gpio]") {
-  int fds[2];
-  REQUIRE(pipe(fds) == 0);
+  constexpr int kChildPipe = 3;  // the pipe's end in the child
   const int dev_null = open("/dev/null", O_WRONLY);
   REQUIRE(dev_null >= 0);
   char exe[] = "/proc/self/exe";
   char name[] = "child: a second stop signal";
   std::vector<char*> argv{exe, name, nullptr};
-  std::string env_var = "BTFKIT_STOP_SIGNAL_PIPE=" + std::to_string(fds[1]);
+  std::string env_var = "BTFKIT_STOP_SIGNAL_PIPE=" + std::to_string(kChildPipe);
   std::vector<char*> envp{env_var.data()};  // and the sanitizers' options, and the rest
   for (char** e = environ; *e != nullptr; ++e) envp.push_back(*e);
   envp.push_back(nullptr);
-  const pid_t pid = fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {  // only async-signal-safe calls until exec
-    close(fds[0]);
-    dup2(dev_null, 1);
+  const auto r = run_child([&](PipeTarget& target) {  // only async-signal-safe calls until exec
+    dup2(dev_null, 1);  // first: dev_null may itself be descriptor kChildPipe
+    dup2(target.fd, kChildPipe);
     execve(exe, argv.data(), envp.data());
     _exit(98);
-  }
-  close(fds[1]);
+  });
   close(dev_null);
-  std::string bytes;
-  char buf[64];
-  for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) > 0;) bytes.append(buf, size_t(n));
-  close(fds[0]);
-  int status = 0;
-  REQUIRE(waitpid(pid, &status, 0) == pid);
-  REQUIRE(WIFEXITED(status));
-  CHECK(WEXITSTATUS(status) == 128 + SIGTERM);
-  CHECK(bytes == "oo");  // switched off on each signal
+  REQUIRE(WIFEXITED(r.status));
+  CHECK(WEXITSTATUS(r.status) == 128 + SIGTERM);
+  CHECK(r.bytes == "oo");  // switched off on each signal
 }
 
 // Run only by the test above, in its own process (hidden: "[.]").
