@@ -52,6 +52,8 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
+# The model's large products (model/blas.hpp): Debian's OpenBLAS, kernels chosen at run time.
+pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 
 # One static library per module; the include root is the repository root, so
 # code says #include "core/direction.hpp".
@@ -67,7 +69,7 @@ btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nl
                         OpenSSL::Crypto ZLIB::ZLIB PkgConfig::LIBZIP Threads::Threads)
 # The V4L2 camera uses the kernel's ioctls directly (linux/videodev2.h); see docs/camera-v4l2.md.
 btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD Threads::Threads)
-btfkit_module(model DEPS btfkit_core Eigen3::Eigen)
+btfkit_module(model DEPS btfkit_core Eigen3::Eigen PkgConfig::OPENBLAS)
 btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres opencv_core opencv_imgproc)
 # OpenCV: the chessboard detector and calibrateCamera, the independent answer beside btfkit's.
 btfkit_module(calibration DEPS btfkit_rectify btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)

@@ -4,7 +4,9 @@
 #include <time.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
@@ -30,7 +32,7 @@ std::string GpioLineSpec::to_string() const {
 
 void from_json(const json& j, GpioLineSpec& spec) {
   spec = GpioLineSpec{};
-  if (j.is_number_unsigned()) {
+  if (j.is_number_unsigned() && j.get<std::uint64_t>() <= std::numeric_limits<unsigned>::max()) {
     spec.offset = j.get<unsigned>();
   } else if (j.is_string() && !j.get<std::string>().empty()) {
     spec.name = j.get<std::string>();

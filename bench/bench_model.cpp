@@ -1,16 +1,19 @@
 // The TensorTextures build at the size of a Bonn UBO2003 material (81 views x 81 lights x
 // 256 x 256 x 3, float32: 5.2 GB in memory), against the bound the machine's GEMM rate sets.
 //   build/bench/bench_model [illum_rank view_rank] [method] [texel_rank]
-// Prints the measured GEMM rate, the flops of the Gram and projection products, time and peak
-// memory (ru_maxrss) of the decomposition, and the time to synthesise one texture.
+// Prints the BLAS's GEMM peak, the mode products' rate, one read of the tensor, the Grams' time,
+// the decomposition's time (first run and second) against the bound, peak memory (ru_maxrss) and
+// the time to synthesise one texture. bench/model_speed.sh runs it beside the numpy reference.
 #include <sys/resource.h>
 
 #include <chrono>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "core/direction.hpp"
 #include "core/parallel.hpp"
+#include "model/blas.hpp"
 #include "model/synthesis.hpp"
 #include "model/tensortextures.hpp"
 #include "sim/hemisphere.hpp"
@@ -35,8 +38,25 @@ int main(int argc, char** argv) {
   const Index rt = argc > 4 ? std::stol(argv[4]) : 0;  // 0: the texel mode kept whole
   const Index W = 256, H = 256, C = 3, L = 81, V = 81, T = W * H * C;
 
-  // GEMM rate, the way the decomposition multiplies: tall float blocks times small matrices, on
-  // both cores (the same row-chunk parallelism).
+  // The machine's float GEMM peak: square products on the BLAS, one per core at once.
+  double peak_gflops = 0;
+  {
+    const Index n = 2048;
+    const int workers = resolve_thread_count(0);
+    std::vector<MatrixXf> a(size_t(workers), MatrixXf::Random(n, n)), c(size_t(workers), MatrixXf(n, n));
+    auto t = Clock::now();
+    int reps = 0;
+    while (seconds(t) < 2.0) {
+      parallel_for(size_t(workers), workers, [&](size_t w) {
+        blas::gemm_nt(n, n, n, a[w].data(), n, a[w].data(), n, c[w].data(), n);
+      });
+      ++reps;
+    }
+    peak_gflops = 2.0 * double(n) * n * n * workers * reps / seconds(t) / 1e9;
+    std::printf("GEMM peak (float %ld^3 on the BLAS, %s kernels, %d threads): %.1f GFLOP/s\n", long(n),
+                blas::kernel_name().c_str(), workers, peak_gflops);
+  }
+  // The mode products' rate: tall float blocks times small matrices, as the decomposition multiplies.
   {
     Tensor probe({T, L, 8});
     for (Index k = 0; k < probe.size(); ++k) probe.data()[k] = float(k % 97) * 0.01f;
@@ -48,8 +68,8 @@ int main(int argc, char** argv) {
       ++reps;
     }
     const double flops = 2.0 * double(T) * 8 * L * 32 * reps;
-    std::printf("GEMM rate (mode products, %ld x %ld blocks times %ldx%ld, 2 threads): %.1f GFLOP/s\n", long(T), long(L),
-                long(L), 32L, flops / seconds(t) / 1e9);
+    std::printf("mode products (%ld x %ld blocks times %ldx%ld): %.1f GFLOP/s\n", long(T), long(L), long(L), 32L,
+                flops / seconds(t) / 1e9);
   }
 
   std::printf("data tensor %ld texels x %ld lights x %ld views = %.2f GB\n", long(T), long(L), long(V),
@@ -70,15 +90,29 @@ int main(int argc, char** argv) {
   });
   std::printf("filled in %.1f s; peak RSS %.2f GiB\n", seconds(t), peak_gib());
 
+  // Memory bandwidth: one parallel read of the whole tensor (a sum).
+  double read_s = 0;
+  {
+    const Index chunk = Index(1) << 22, chunks = (D.size() + chunk - 1) / chunk;
+    std::vector<double> part(static_cast<size_t>(chunks));
+    auto g = Clock::now();
+    parallel_for(size_t(chunks), 0, [&](size_t c) {
+      const float* p = D.data() + Index(c) * chunk;
+      const Index n = std::min(chunk, D.size() - Index(c) * chunk);
+      float s4[8] = {};
+      for (Index k = 0; k + 8 <= n; k += 8)
+        for (int j = 0; j < 8; ++j) s4[j] += p[k + j];
+      part[c] = double(s4[0] + s4[1] + s4[2] + s4[3] + s4[4] + s4[5] + s4[6] + s4[7]);
+    });
+    read_s = seconds(g);
+    std::printf("one read of the tensor: %.2f s (%.1f GB/s)\n", read_s, double(D.size()) * 4 / read_s / 1e9);
+  }
   {
     auto g = Clock::now();
-    const MatrixXd Gl = mode_gram(D, 1);
-    const double gl = seconds(g);
-    g = Clock::now();
-    const MatrixXd Gv = mode_gram(D, 2);
-    const double gv = seconds(g);
-    const double f = double(T) * L * V * (L + 1);
-    std::printf("Gram matrices alone: illumination %.2f s, view %.2f s (%.1f and %.1f GFLOP/s)\n", gl, gv, f / gl / 1e9, f / gv / 1e9);
+    const ModeGrams12 grams = mode_grams_12(D);
+    const double gs = seconds(g);
+    const double f = double(T) * L * V * (L + 1) + double(T) * L * V * (V + 1);
+    std::printf("both Gram matrices in one pass: %.2f s (%.1f GFLOP/s)\n", gs, f / gs / 1e9);
   }
   DecompositionOptions o;
   o.method = parse_method(method);
@@ -87,8 +121,16 @@ int main(int argc, char** argv) {
   o.hooi_iterations = 3;
   o.texel_rank = rt;
   t = Clock::now();
+  const double cold_s = [&] {
+    const TensorTextures first = decompose(D, o);
+    return seconds(t);
+  }();
+  // Again, now that the process has touched (and freed) the memory the build needs: on a VM the
+  // first touch of memory the host never gave the guest is slow (docs/model-performance.md).
+  t = Clock::now();
   const TensorTextures m = decompose(D, o);
   const double build_s = seconds(t);
+  std::printf("%s decomposition, first run (memory never touched before): %.1f s\n", method.c_str(), cold_s);
   const double basis_gb = double(m.storage_floats()) * 4 / 1e9, data_gb = double(D.size()) * 4 / 1e9;
   // Flops of the products ST-HOSVD does (views first when V/rv >= L/rl): two Grams of D
   // (symmetric rank updates: T L V (L+1) and T L V (V+1) multiply-adds), the projection onto
@@ -98,7 +140,12 @@ int main(int argc, char** argv) {
   std::printf("%s ranks %ld,%ld,%ld: %.1f s, relative error %.4f, basis %.2f GB, peak RSS %.2f GiB = %.2fx (data + basis)\n",
               method.c_str(), long(rt), long(rl), long(rv), build_s, m.relative_error, basis_gb, peak_gib(),
               peak_gib() * 1.073741824 / (data_gb + basis_gb));
-  std::printf("products: %.0f GFLOP (ST-HOSVD count)\n", flops / 1e9);
+  // The bound: the products at the GEMM peak plus the three reads of D from memory (two by the
+  // Grams' loop, one by the projection onto U_view) at the measured read rate
+  // (docs/model-performance.md).
+  const double bound = flops / (peak_gflops * 1e9) + 3 * read_s;
+  std::printf("products: %.0f GFLOP (ST-HOSVD count); bound %.1f s (products at peak %.1f s + 3 reads %.1f s): %.2fx the bound\n",
+              flops / 1e9, bound, flops / (peak_gflops * 1e9), 3 * read_s, build_s / bound);
 
   Model model;
   model.tt = m;

@@ -1,11 +1,14 @@
 #pragma once
 // JSON files: reading with errors that name the file and line, atomic writing, and field access
 // that says which field is missing or of the wrong type.
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <filesystem>
 #include <functional>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -60,7 +63,34 @@ void for_each_jsonl_record(const std::filesystem::path& path,
 nlohmann::json json_vec3(const Eigen::Vector3d& v);
 nlohmann::json json_mat3(const Eigen::Matrix3d& m);
 
-// j[key] converted to T; throws Error "<context>: missing field 'key'" or
+// An integer of type T from a JSON number: a whole value within T's range (1e300, -1 for an
+// unsigned type and 2.5 are refused; nlohmann would wrap, truncate or overflow them). Throws Error
+// "must be a whole number from <min> to <max>, not <value>".
+template <typename T>
+T json_integer(const nlohmann::json& v) {
+  using L = std::numeric_limits<T>;
+  bool ok = false;
+  if (v.is_number_unsigned()) {
+    ok = v.get<std::uint64_t>() <= static_cast<std::uint64_t>(L::max());
+  } else if (v.is_number_integer()) {
+    const std::int64_t x = v.get<std::int64_t>();
+    ok = L::is_signed ? x >= static_cast<std::int64_t>(L::min()) && (x < 0 || static_cast<std::uint64_t>(x) <= static_cast<std::uint64_t>(L::max()))
+                      : x >= 0 && static_cast<std::uint64_t>(x) <= static_cast<std::uint64_t>(L::max());
+  } else if (v.is_number_float()) {
+    // T's range is [min, 2^digits): both ends are exact in double, max itself (2^63 - 1) is not.
+    const double x = v.get<double>();
+    ok = std::isfinite(x) && x == std::floor(x) && x >= static_cast<double>(L::min()) && x < std::ldexp(1.0, L::digits);
+    if (ok) return static_cast<T>(x);
+  } else {
+    throw Error("must be a whole number, not " + v.dump().substr(0, 40));
+  }
+  if (!ok)
+    throw Error("must be a whole number from " + std::to_string(L::min()) + " to " + std::to_string(L::max()) +
+                ", not " + v.dump().substr(0, 40));
+  return v.get<T>();
+}
+
+// j[key] converted to T (an integer type through json_integer); throws Error "<context>: missing field 'key'" or
 // "<context>: field 'key': <type error>".
 template <typename T>
 T json_field(const nlohmann::json& j, const char* key, const std::string& context) {
@@ -68,7 +98,11 @@ T json_field(const nlohmann::json& j, const char* key, const std::string& contex
   auto it = j.find(key);
   if (it == j.end()) throw Error(context + ": missing field '" + key + "'");
   try {
-    return it->get<T>();
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+      return json_integer<T>(*it);
+    } else {
+      return it->get<T>();
+    }
   } catch (const nlohmann::json::exception& e) {
     throw Error(context + ": field '" + key + "': " + json_error_text(e));
   } catch (const Error& e) {

@@ -1,20 +1,35 @@
 #include "model/tensor.hpp"
 
+#include <algorithm>
 #include <cassert>
 #include <numeric>
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "model/blas.hpp"
 
 namespace btfkit::model {
 
-Tensor::Tensor(std::vector<Index> shape, float fill) : shape_(std::move(shape)) {
+namespace {
+Index element_count(const std::vector<Index>& shape) {
   Index n = 1;
-  for (Index d : shape_) {
+  for (Index d : shape) {
     if (d < 1) throw Error("tensor: every dimension must be at least 1");
     n *= d;
   }
-  data_.assign(size_t(n), fill);
+  return n;
+}
+}  // namespace
+
+Tensor::Tensor(std::vector<Index> shape, float fill) : shape_(std::move(shape)) {
+  data_.assign(size_t(element_count(shape_)), fill);
+}
+
+Tensor Tensor::uninitialized(std::vector<Index> shape) {
+  Tensor t;
+  t.data_.resize(size_t(element_count(shape)));
+  t.shape_ = std::move(shape);
+  return t;
 }
 
 void Tensor::reshape(std::vector<Index> shape) {
@@ -43,6 +58,9 @@ Index Tensor::after(size_t mode) const {
 }
 
 namespace {
+// Rows per float rank update of a Gram: float sums of this many products stay accurate to ~1e-6.
+constexpr Index kGramChunk = 4096;
+
 // The buffer seen as `blocks` column-major (rows x cols) matrices; work is split into row
 // chunks of every block, so both many small blocks and one huge block parallelise.
 struct Chunk {
@@ -63,15 +81,14 @@ Tensor mode_product(const Tensor& A, const MatrixXf& M, size_t mode, int threads
                 std::to_string(mode) + " has dimension " + std::to_string(A.dim(mode)));
   std::vector<Index> shape = A.shape();
   shape[mode] = M.rows();
-  Tensor B(shape);
+  Tensor B = Tensor::uninitialized(shape);
   const Index lo = A.before(mode), hi = A.after(mode), I = A.dim(mode), J = M.rows();
-  const MatrixXf Mt = M.transpose();
   const auto work = chunks(hi, lo, 32768);  // long row runs: each column of a chunk is one stream
   parallel_for(work.size(), threads, [&](size_t i) {
     const Chunk& c = work[i];
-    const Eigen::Map<const MatrixXf> a(A.data() + c.block * lo * I, lo, I);
-    Eigen::Map<MatrixXf> b(B.data() + c.block * lo * J, lo, J);
-    b.middleRows(c.row, c.rows).noalias() = a.middleRows(c.row, c.rows) * Mt;
+    // b = a M^T over the chunk's rows: a (rows x I, leading dimension lo), M (J x I).
+    blas::gemm_nt(c.rows, J, I, A.data() + c.block * lo * I + c.row, lo, M.data(), J,
+                  B.data() + c.block * lo * J + c.row, lo);
   });
   return B;
 }
@@ -86,26 +103,66 @@ MatrixXf unfold(const Tensor& A, size_t mode) {
   return out;
 }
 
+namespace {
+// acc += the symmetric matrix whose lower triangle is g (n x n, column-major float).
+void add_lower(const std::vector<float>& g, Index n, MatrixXd& acc) {
+  for (Index j = 0; j < n; ++j)
+    for (Index i = j; i < n; ++i) acc(i, j) += double(g[size_t(i + n * j)]);
+}
+MatrixXd symmetric_from_lower(MatrixXd m) {
+  m.triangularView<Eigen::StrictlyUpper>() = m.transpose();
+  return m;
+}
+MatrixXd sum(const std::vector<MatrixXd>& parts) {
+  MatrixXd total = MatrixXd::Zero(parts.at(0).rows(), parts.at(0).cols());
+  for (const auto& p : parts) total += p;
+  return total;
+}
+}  // namespace
+
 MatrixXd mode_gram(const Tensor& A, size_t mode, int threads) {
   const Index lo = A.before(mode), hi = A.after(mode), I = A.dim(mode);
   // Each block is a lo x I matrix whose columns are pieces of mode-n fibres: G += a^T a. The
-  // products run in float at GEMM speed over chunks of rows short enough that float sums stay
-  // accurate to ~1e-6 (symmetric rank updates: half the flops); chunks are summed in double per
+  // products run in float at BLAS speed (symmetric rank updates: half the flops) over chunks of
+  // rows short enough that float sums stay accurate to ~1e-6; chunks are summed in double per
   // worker, then across workers (Grams square the condition number).
-  constexpr Index kChunk = 4096;
-  const auto work = chunks(hi, lo, kChunk);
+  const auto work = chunks(hi, lo, kGramChunk);
   const int workers = std::max(1, std::min(resolve_thread_count(threads), int(work.size())));
   std::vector<MatrixXd> partial(size_t(workers), MatrixXd::Zero(I, I));
+  std::vector<std::vector<float>> scratch(size_t(workers), std::vector<float>(size_t(I * I)));
   parallel_for_workers(work.size(), workers, [&](size_t i, int w) {
     const Chunk& c = work[i];
-    const Eigen::Map<const MatrixXf> a(A.data() + c.block * lo * I, lo, I);
-    MatrixXf g = MatrixXf::Zero(I, I);
-    g.selfadjointView<Eigen::Lower>().rankUpdate(a.middleRows(c.row, c.rows).transpose());
-    partial[size_t(w)] += g.selfadjointView<Eigen::Lower>().toDenseMatrix().cast<double>();
+    blas::syrk_lower_tn(I, c.rows, A.data() + c.block * lo * I + c.row, lo, scratch[size_t(w)].data());
+    add_lower(scratch[size_t(w)], I, partial[size_t(w)]);
   });
-  MatrixXd G = MatrixXd::Zero(I, I);
-  for (const auto& p : partial) G += p;
-  return G;
+  return symmetric_from_lower(sum(partial));
+}
+
+ModeGrams12 mode_grams_12(const Tensor& A, int threads) {
+  if (A.modes() != 3) throw Error("mode_grams_12: the tensor must have 3 modes");
+  const Index P = A.dim(0), L = A.dim(1), V = A.dim(2);
+  // One loop over blocks of mode-0 rows (all of modes 1 and 2: rows x L x V floats), each feeding
+  // both Grams: V rank updates of the mode-1 Gram (each a rows x L slice, leading dimension P) and
+  // L of the mode-2 Gram (rows x V, leading dimension P L). Blocks that fit in cache (tried: 79,
+  // 256 and 1024 rows at 81 x 81) were slower: the rank updates lose more on short sums than the
+  // second read from memory costs (docs/model-performance.md).
+  const auto work = chunks(1, P, kGramChunk);
+  const int workers = std::max(1, std::min(resolve_thread_count(threads), int(work.size())));
+  std::vector<MatrixXd> part1(size_t(workers), MatrixXd::Zero(L, L)), part2(size_t(workers), MatrixXd::Zero(V, V));
+  std::vector<std::vector<float>> scratch(size_t(workers), std::vector<float>(size_t(std::max(L, V) * std::max(L, V))));
+  parallel_for_workers(work.size(), workers, [&](size_t i, int w) {
+    const Chunk& c = work[i];
+    std::vector<float>& g = scratch[size_t(w)];
+    for (Index v = 0; v < V; ++v) {
+      blas::syrk_lower_tn(L, c.rows, A.data() + c.row + P * L * v, P, g.data());
+      add_lower(g, L, part1[size_t(w)]);
+    }
+    for (Index l = 0; l < L; ++l) {
+      blas::syrk_lower_tn(V, c.rows, A.data() + c.row + P * l, P * L, g.data());
+      add_lower(g, V, part2[size_t(w)]);
+    }
+  });
+  return {symmetric_from_lower(sum(part1)), symmetric_from_lower(sum(part2))};
 }
 
 }  // namespace btfkit::model

@@ -9,6 +9,8 @@
 
 #include <Eigen/Core>
 
+#include "core/large_page_allocator.hpp"
+
 namespace btfkit::model {
 
 using Index = Eigen::Index;
@@ -19,6 +21,8 @@ class Tensor {
  public:
   Tensor() = default;
   explicit Tensor(std::vector<Index> shape, float fill = 0.0f);
+  // A tensor whose values are not set: for outputs that are written whole (in parallel) next.
+  static Tensor uninitialized(std::vector<Index> shape);
 
   const std::vector<Index>& shape() const { return shape_; }
   Index dim(size_t mode) const { return shape_.at(mode); }
@@ -26,8 +30,9 @@ class Tensor {
   Index size() const { return Index(data_.size()); }
   float* data() { return data_.data(); }
   const float* data() const { return data_.data(); }
-  std::vector<float>& values() { return data_; }
-  const std::vector<float>& values() const { return data_; }
+  using Buffer = std::vector<float, LargePageAllocator<float>>;
+  Buffer& values() { return data_; }
+  const Buffer& values() const { return data_; }
 
   // The same buffer under another shape with as many elements (no data moves). Throws Error.
   void reshape(std::vector<Index> shape);
@@ -44,7 +49,7 @@ class Tensor {
 
  private:
   std::vector<Index> shape_;
-  std::vector<float> data_;
+  Buffer data_;
 };
 
 // B = A x_n M, M of size J x I_n: (A x_n M)(..., j, ...) = sum_i A(..., i, ...) M(j, i).
@@ -60,5 +65,13 @@ MatrixXf unfold(const Tensor& A, size_t mode);
 
 // A_(n) A_(n)^T accumulated in double, without forming A_(n): the Gram matrix of mode n.
 MatrixXd mode_gram(const Tensor& A, size_t mode, int threads = 0);
+
+// The Gram matrices of modes 1 and 2 of a 3-mode tensor in one pass over its buffer (blocks of
+// mode-0 rows read once for both); equal to mode_gram(A, 1) and mode_gram(A, 2). The trace of
+// either is ||A||^2, summed in double.
+struct ModeGrams12 {
+  MatrixXd mode1, mode2;
+};
+ModeGrams12 mode_grams_12(const Tensor& A, int threads = 0);
 
 }  // namespace btfkit::model

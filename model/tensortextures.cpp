@@ -93,15 +93,17 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
   if (D.modes() != 3) throw Error("TensorTextures: the data tensor must have 3 modes (texels, illuminations, views)");
   if (o.target_error < 0 || o.illum_rank < 0 || o.view_rank < 0 || o.texel_rank < 0)
     throw Error("TensorTextures: ranks and target error must not be negative");
-  const double total = energy(D);
+  // One pass over D: both Grams, and ||D||^2 as the illumination Gram's trace (summed in double).
+  const ModeGrams12 grams = mode_grams_12(D);
+  const double total = grams.mode1.trace();
   const bool by_error = o.target_error > 0;
   const bool texels = by_error ? o.truncate_texels : o.texel_rank > 0;
   const double budget = o.target_error * o.target_error * total / (texels ? 3 : 2);  // per decomposed mode
   TensorTextures m;
 
   if (o.method == Method::Hosvd) {
-    const ModeBasis bl = mode_basis_from_gram(mode_gram(D, kIllum));
-    const ModeBasis bv = mode_basis_from_gram(mode_gram(D, kView));
+    const ModeBasis bl = mode_basis_from_gram(grams.mode1);
+    const ModeBasis bv = mode_basis_from_gram(grams.mode2);
     m.illum_singular_values = bl.singular_values;
     m.view_singular_values = bv.singular_values;
     m.U_illum = bl.U.leftCols(choose_rank(bl.singular_values, o.illum_rank, budget, by_error));
@@ -110,8 +112,8 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
   } else {
     // Sequential truncation: first the mode whose ratio of dimension to rank is larger (it
     // shrinks the tensor most), so the second Gram is computed on a smaller tensor.
-    const ModeBasis first_l = mode_basis_from_gram(mode_gram(D, kIllum));
-    const ModeBasis first_v = mode_basis_from_gram(mode_gram(D, kView));
+    const ModeBasis first_l = mode_basis_from_gram(grams.mode1);
+    const ModeBasis first_v = mode_basis_from_gram(grams.mode2);
     m.illum_singular_values = first_l.singular_values;
     m.view_singular_values = first_v.singular_values;
     const Index rl = choose_rank(first_l.singular_values, o.illum_rank, budget, by_error);

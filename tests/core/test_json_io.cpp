@@ -1,4 +1,5 @@
 #include <fstream>
+#include <limits>
 
 #include <catch2/catch.hpp>
 
@@ -70,6 +71,26 @@ TEST_CASE("whole numbers are read strictly: no fractions, signs, booleans or wra
     CHECK_THROWS_WITH(json_whole_field(j, key, 10, "rec"), Contains(std::string("rec: field '") + key + "' must be a whole number from 0 to 10"));
   CHECK_THROWS_WITH(json_whole_field(j, "big", 4294967295u, "rec"), Contains("not 4294967296"));
   CHECK_THROWS_WITH(json_whole_field(j, "absent", 10, "rec"), Contains("missing field 'absent'"));
+}
+
+TEST_CASE("integer fields refuse what does not fit: 1e300, a negative count, a fraction", "[core][json][hostile]") {
+  // 1e300 into an int64 was undefined behaviour (found by the json_readers fuzzer, a journal's
+  // t_capture_ns); -1 into a uint64 became 18446744073709551615, 2.5 became 2.
+  const auto j = nlohmann::json::parse(
+      R"({"huge": 1e300, "neg": -1, "half": 2.5, "whole": 3.0, "edge": 9223372036854775807, "over": 9223372036854775808,
+          "fedge": 9223372036854775808.0, "ok": -5, "s": "3"})");
+  CHECK_THROWS_WITH(json_field<std::int64_t>(j, "huge", "rec"), Contains("rec: field 'huge': must be a whole number from ") &&
+                                                                    Contains("not 1e+300"));
+  CHECK_THROWS_WITH(json_field<std::uint64_t>(j, "neg", "rec"), Contains("field 'neg': must be a whole number from 0 to"));
+  CHECK_THROWS_WITH(json_field<int>(j, "half", "rec"), Contains("field 'half': must be a whole number"));
+  CHECK_THROWS_WITH(json_field<std::int64_t>(j, "over", "rec"), Contains("not 9223372036854775808"));
+  CHECK_THROWS_WITH(json_field<std::int64_t>(j, "fedge", "rec"), Contains("field 'fedge'"));
+  CHECK_THROWS_WITH(json_field<unsigned>(j, "s", "rec"), Contains("field 's': must be a whole number, not \"3\""));
+  CHECK(json_field<int>(j, "whole", "rec") == 3);
+  CHECK(json_field<std::int64_t>(j, "edge", "rec") == std::numeric_limits<std::int64_t>::max());
+  CHECK(json_field<std::uint64_t>(j, "over", "rec") == 9223372036854775808ull);
+  CHECK(json_field<int>(j, "ok", "rec") == -5);
+  CHECK_THROWS_WITH(json_field<std::uint8_t>(j, "edge", "rec"), Contains("from 0 to 255"));
 }
 
 TEST_CASE("json_field names the field and the type problem", "[core][json]") {

@@ -78,6 +78,28 @@ TEST_CASE("unfolding: the definition, and (A x_n M)_(n) = M A_(n)", "[model][ten
   }
 }
 
+TEST_CASE("both Gram matrices in one pass equal the double-precision textbook ones", "[model][tensor]") {
+  // Texel counts on either side of the block sizes (a last short block), modes of unequal size.
+  for (const Index texels : {1, 37, 5000}) {
+    const Tensor A = random_tensor({texels, 7, 5}, 11);
+    const ModeGrams12 g = mode_grams_12(A);
+    for (size_t n : {1, 2}) {
+      const Eigen::MatrixXd An = unfold(A, n).cast<double>();
+      const Eigen::MatrixXd exact = An * An.transpose();
+      const Eigen::MatrixXd& G = n == 1 ? g.mode1 : g.mode2;
+      INFO(texels << " texels, mode " << n);
+      REQUIRE(G.rows() == exact.rows());
+      CHECK((G - exact).cwiseAbs().maxCoeff() / exact.cwiseAbs().maxCoeff() < 1e-6);
+      CHECK(G == G.transpose());
+    }
+    // The trace is ||A||^2, in double.
+    double e = 0;
+    for (Index k = 0; k < A.size(); ++k) e += double(A.data()[k]) * A.data()[k];
+    CHECK(std::abs(g.mode1.trace() - e) <= 1e-6 * e);
+  }
+  CHECK_THROWS_WITH(mode_grams_12(random_tensor({4, 3}, 1)), Catch::Matchers::Contains("must have 3 modes"));
+}
+
 TEST_CASE("mode Gram matrices equal A_(n) A_(n)^T", "[model][tensor]") {
   const Tensor A = random_tensor({3000, 5, 4}, 3);  // long texel mode: chunked float sums
   for (size_t n = 0; n < 3; ++n) {
