@@ -1,8 +1,12 @@
 #pragma once
-// A minimal parallel-for over [0, n): `threads` workers pull indices from a shared counter, so
-// uneven items balance. When the system refuses to start a thread, the loop goes on with the
-// workers it has (fewer threads, same result). The first exception thrown by any item stops the loop (items not yet
-// started are skipped) and is rethrown on the calling thread.
+// A minimal parallel-for over [0, n): `threads` workers (the caller is one) pull indices from a
+// shared counter, so uneven items balance. The workers are threads of a pool, started by the
+// first loop that needs them and reused by the next ones. A loop started inside another's item
+// runs inline, on that item's thread; one started while another thread's loop holds the pool, or
+// in a child after fork(), starts threads of its own. When the system refuses to start a thread,
+// the loop goes on with the workers it has (fewer threads, same result). The first exception
+// thrown by any item stops the loop (items not yet started are skipped) and is rethrown on the
+// calling thread.
 #include <cstddef>
 #include <functional>
 
