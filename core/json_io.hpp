@@ -3,9 +3,9 @@
 // that says which field is missing or of the wrong type.
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <string>
 #include <string_view>
 #include <type_traits>
