@@ -58,7 +58,7 @@ class Pool {
     std::unique_lock busy(busy_, std::try_to_lock);
     if (!busy.owns_lock() || getpid() != owner_) return false;
     grow(helpers);
-    helpers = std::min<int>(helpers, int(threads_.size()));
+    helpers = std::min(helpers, threads_);
     {
       std::lock_guard lock(mutex_);
       loop_ = &loop;
@@ -80,10 +80,9 @@ class Pool {
 
  private:
   void grow(int helpers) {
-    while (int(threads_.size()) < helpers) {
+    for (; threads_ < helpers; ++threads_) {
       try {
-        threads_.emplace_back([this] { serve(); });
-        threads_.back().detach();  // the pool lives as long as the process
+        std::thread([this] { serve(); }).detach();  // the pool lives as long as the process
       } catch (const std::system_error&) {
         return;  // out of threads: the ones there share the items
       }
@@ -113,7 +112,7 @@ class Pool {
   std::mutex busy_;  // held by the loop running on the pool
   std::mutex mutex_;
   std::condition_variable wake_, done_;
-  std::vector<std::thread> threads_;
+  int threads_ = 0;  // started, each waiting in serve()
   Loop* loop_ = nullptr;
   std::uint64_t generation_ = 0;
   int wanted_ = 0, joined_ = 0, running_ = 0;
