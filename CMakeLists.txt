@@ -92,11 +92,27 @@ if(BTFKIT_FUZZ)
                APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
 endif()
 
+# The commands, compiled once for both executables: btfkit (one process) and btfkit-mpi (the same
+# commands, `build` split across the processes of mpirun; cli/distribution.hpp).
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
-add_executable(btfkit ${cli_sources})
-target_link_libraries(btfkit PRIVATE btfkit_calibration btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
+list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/cli/distribution_single.cpp)
+add_library(btfkit_cli OBJECT ${cli_sources})
+target_link_libraries(btfkit_cli PUBLIC btfkit_calibration btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
 # Every command includes CLI11 and most nlohmann/json, both header-only and slow to parse.
-target_precompile_headers(btfkit PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
+target_precompile_headers(btfkit_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
+add_executable(btfkit cli/distribution_single.cpp)
+target_link_libraries(btfkit PRIVATE btfkit_cli)
+# Open MPI from Debian (libopenmpi-dev): btfkit-mpi, when it is there (docs/model-performance.md).
+option(BTFKIT_MPI "Build btfkit-mpi when MPI is found" ON)
+if(BTFKIT_MPI)
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    add_executable(btfkit-mpi cli/mpi/distribution_mpi.cpp)
+    target_link_libraries(btfkit-mpi PRIVATE btfkit_cli MPI::MPI_CXX)
+  else()
+    message(STATUS "MPI not found: btfkit-mpi is not built (Debian: libopenmpi-dev openmpi-bin)")
+  endif()
+endif()
 
 if(BTFKIT_BUILD_TESTS)
   enable_testing()

@@ -8,18 +8,38 @@
 
 #include "core/bonn_btf.hpp"
 #include "core/error.hpp"
+#include "core/ubo_btf.hpp"
 #include "core/zip_archive.hpp"
+#include "model/btf_scratch.hpp"
+#include "model/ubo_btf_data.hpp"
 #include "rectify/rectified_set.hpp"
 
 namespace btfkit::cli {
 namespace fs = std::filesystem;
 
-model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, std::string& kind,
-                              rectify::ModelViewDirections* view_directions) {
-  std::vector<model::BtfImage> images;
-  int lights = 0, views = 0;
-  bool turntable = false;
-  if (view_directions) *view_directions = {};
+bool is_ubo_btf_file(const fs::path& input) {
+  std::string e = input.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return e == ".btf" && fs::is_regular_file(input);
+}
+
+void BtfInputPlan::complete(model::BtfData& data) const {
+  // A view whose every image was rejected is filled by the model; it still needs a direction.
+  for (size_t v = 0; v < view_dir.size() && v < data.view_dirs.size(); ++v)
+    if (data.view_dirs[v].isZero()) data.view_dirs[v] = view_dir[v];
+  data.repeated_images = repeated_images;
+  data.unrectified_images = unrectified_images;
+  if (light_positions_mm.size() == size_t(lights) && lights > 0) data.light_positions_mm = light_positions_mm;
+  data.units = units;
+  data.turntable = turntable;
+}
+
+BtfInputPlan plan_btf_input(const fs::path& input, const BtfInputOptions& o) {
+  BtfInputPlan plan;
+  std::string& kind = plan.kind;
+  std::vector<model::BtfImage>& images = plan.images;
+  int& lights = plan.lights;
+  int& views = plan.views;
   if (fs::exists(input / "session.json"))
     throw FileError(input, "is a capture session, not a rectified set: rectify it first (btfkit rectify " +
                                input.string() + " --out DIR), then build from DIR");
@@ -43,8 +63,8 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
       if (set.records.empty())
         throw FileError(input, "no image was taken at turntable angle " + std::to_string(*o.turntable_angle) + " degrees");
     }
-    const rectify::ModelViewDirections dirs = rectify::model_view_directions(set.records, o.directions);
-    if (view_directions) *view_directions = dirs;
+    plan.view_directions = rectify::model_view_directions(set.records, o.directions);
+    const rectify::ModelViewDirections& dirs = plan.view_directions;
     // A light of the model is one direction in the sample frame: when the sample turns, each
     // LED's direction turns with it (records carry that direction), so an LED at two angles is two
     // lights, unless it is on the turntable's axis. Likewise a view is one nominal direction: a
@@ -100,24 +120,26 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
       images.push_back({light, view, *c.light_dir, view_dir[size_t(view)], input / r->texture, input / r->mask,
                         Transfer::Linear, {}});
     }
-    turntable = angles.size() > 1;
+    plan.turntable = angles.size() > 1;
     if (images.empty()) throw FileError(input, "no accepted images to model");
-    // A view whose every image was rejected is filled by the model; it still needs a direction.
-    model::BtfData data = model::assemble_btf(images, lights, views, o.threads);
-    for (int v = 0; v < views; ++v)
-      if (data.view_dirs[size_t(v)].isZero()) data.view_dirs[size_t(v)] = view_dir[size_t(v)];
-    data.repeated_images = repeated;
-    data.unrectified_images = missing ? long(missing->size()) : 0;
-    if (light_positions.size() == size_t(lights)) data.light_positions_mm = light_positions;
-    data.units = set.header.units;
-    data.turntable = turntable;
-    return data;
+    plan.view_dir = view_dir;
+    plan.repeated_images = repeated;
+    plan.unrectified_images = missing ? long(missing->size()) : 0;
+    plan.light_positions_mm = light_positions;
+    plan.units = set.header.units;
   } else if (fs::is_directory(input)) {
     kind = "Bonn folder";
     const BonnSet set = read_bonn_folder(input);
     for (const auto& e : set.entries) images.push_back({e.light, e.view, e.light_dir, e.view_dir, e.file, {}, o.transfer, {}});
     lights = int(set.light_dirs.size());
     views = int(set.view_dirs.size());
+  } else if (is_ubo_btf_file(input)) {
+    kind = "Bonn .btf";
+    if (o.transfer.kind != Transfer::Auto)
+      throw FileError(input, "is a .btf file, whose values are linear as stored: --transfer does not apply to it");
+    plan.btf = read_ubo_btf(input);
+    lights = plan.btf->lights();
+    views = plan.btf->views();
   } else if (fs::is_regular_file(input) && input.extension() == ".zip") {
     kind = "Bonn zip";
     const auto archive = std::make_shared<ZipArchive>(input);
@@ -132,9 +154,49 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
     lights = int(set.light_dirs.size());
     views = int(set.view_dirs.size());
   } else {
-    throw FileError(input, "neither a rectified set (manifest.json), a folder of Bonn BTF images nor a Bonn .zip");
+    throw FileError(input, "neither a rectified set (manifest.json), a folder of Bonn BTF images, a Bonn .zip nor a "
+                           "Bonn UBO2014 .btf file");
   }
-  return model::assemble_btf(images, lights, views, o.threads);
+  return plan;
+}
+
+model::BtfData assemble_btf_input(const BtfInputPlan& plan, int threads) {
+  model::BtfData data = plan.btf ? model::assemble_ubo_btf(*plan.btf, threads)
+                                 : model::assemble_btf(plan.images, plan.lights, plan.views, threads);
+  plan.complete(data);
+  return data;
+}
+
+TensorRows tensor_rows(const BtfInputPlan& plan) {
+  if (plan.btf) return {model::Index(plan.btf->texels()) * model::Index(plan.btf->channels.size()), int(plan.btf->channels.size())};
+  const Image first = model::load_btf_image(plan.images.at(0));
+  return {model::Index(first.width) * first.height * first.channels, first.channels};
+}
+
+StreamedInput stream_btf_input(const BtfInputPlan& plan, const fs::path& scratch_dir, model::Index block_rows,
+                               int threads, const std::function<void(long)>& progress, model::RowRange slab) {
+  StreamedInput s;
+  if (plan.btf) {
+    s.whole = std::make_unique<model::UboBtfBlockSource>(*plan.btf, threads);
+    const model::Index rows = slab.rows < 0 ? s.whole->texels() - slab.first : slab.rows;
+    s.source = std::make_unique<model::SlabBlockSource>(*s.whole, slab.first, rows);
+    s.data = model::describe_ubo_btf(*plan.btf);
+  } else {
+    auto scratch = std::make_unique<model::BtfScratch>(plan.images, plan.lights, plan.views, scratch_dir, block_rows,
+                                                       threads, progress, slab);
+    s.data = scratch->data();
+    s.source = std::move(scratch);
+  }
+  plan.complete(s.data);
+  return s;
+}
+
+model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, std::string& kind,
+                              rectify::ModelViewDirections* view_directions) {
+  const BtfInputPlan plan = plan_btf_input(input, o);
+  kind = plan.kind;
+  if (view_directions) *view_directions = plan.view_directions;
+  return assemble_btf_input(plan, o.threads);
 }
 
 }  // namespace btfkit::cli

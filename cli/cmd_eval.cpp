@@ -144,11 +144,11 @@ Command add_eval_command(CLI::App& app) {
   auto o = std::make_shared<Options>();
   CLI::App* sub = app.add_subcommand("eval", "Evaluate a model: error per image, PCA at matched storage, held-out directions");
   sub->add_option("MODEL", o->model, "Model file (.btfm)")->required()->check(CLI::ExistingFile);
-  sub->add_option("INPUT", o->input, "The rectified set, Bonn folder or Bonn .zip it was built from")->required();
+  sub->add_option("INPUT", o->input, "The rectified set, Bonn folder, Bonn .zip or UBO2014 .btf it was built from")->required();
   sub->add_option("--holdout", o->holdout, "Lights and views to leave out, one at a time, for the interpolation test (default 4 each)")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--novel", o->novel,
-                  "A second capture of the material at other directions (rectified set or Bonn folder/zip): "
+                  "A second capture of the material at other directions (rectified set, Bonn folder/zip or .btf): "
                   "predict each of its images from the model")
       ->check(CLI::ExistingPath);
   sub->add_option("--directions", o->directions,

@@ -1,4 +1,4 @@
-// btfkit info: what a dataset directory holds, checked as it is read.
+// btfkit info: what a dataset directory (or a UBO2014 .btf file) holds, checked as it is read.
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -6,12 +6,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
 #include "cli/format.hpp"
 #include "core/direction.hpp"
 #include "core/error.hpp"
 #include "core/ground_truth.hpp"
 #include "core/session.hpp"
+#include "core/ubo_btf.hpp"
 #include "rectify/rectified_set.hpp"
 
 namespace btfkit::cli {
@@ -158,6 +160,39 @@ int rectified_info(const fs::path& dir, bool as_json) {
   return 0;
 }
 
+int ubo_btf_info(const fs::path& file, bool as_json) {
+  const UboBtf b = read_ubo_btf(file);
+  ThetaRange views, lights;
+  for (const auto& d : b.view_dirs) views.add(d);
+  for (const auto& d : b.light_dirs) lights.add(d);
+  const std::uint64_t tensor_bytes = std::uint64_t(b.texels()) * b.channels.size() * std::uint64_t(b.angles()) * 4;
+  nlohmann::json channels = nlohmann::json::array();
+  for (size_t c = 0; c < b.channels.size(); ++c)
+    channels.push_back({{"name", b.channel_names.at(c)}, {"components", b.channels[c].components}});
+  if (as_json) {
+    const nlohmann::json j = {{"kind", "Bonn .btf"}, {"file", file}, {"version", b.version},
+                              {"measurement_setup", b.measurement_setup}, {"image_sensor", b.image_sensor},
+                              {"light_source", b.light_source}, {"texels_per_mm", b.texels_per_mm},
+                              {"width", b.width}, {"height", b.height}, {"views", b.views()}, {"lights", b.lights()},
+                              {"color_model", ubo_color_model_name(b.color_model)}, {"cosine_in_data", b.cosine_in_data},
+                              {"channels", channels}, {"tensor_bytes", tensor_bytes}};
+    std::printf("%s\n", j.dump(2).c_str());
+    return 0;
+  }
+  std::printf("Bonn .btf %s (UBO2014, version %d)\n", file.c_str(), b.version);
+  std::printf("  setup      %s; %s; %s\n", b.measurement_setup.c_str(), b.image_sensor.c_str(), b.light_source.c_str());
+  std::printf("  texture    %dx%d texels, %.3g per mm\n", b.width, b.height, b.texels_per_mm);
+  std::printf("  views      %d, theta %.1f..%.1f deg\n", b.views(), views.lo, views.hi);
+  std::printf("  lights     %d per view, theta %.1f..%.1f deg\n", b.lights(), lights.lo, lights.hi);
+  std::printf("  colour     %s; cosine %s the values\n", ubo_color_model_name(b.color_model).c_str(),
+              b.cosine_in_data ? "in" : "not in");
+  for (size_t c = 0; c < b.channels.size(); ++c)
+    std::printf("  channel %zu  %s: %d component%s\n", c, b.channel_names.at(c).c_str(), b.channels[c].components,
+                b.channels[c].components == 1 ? "" : "s");
+  std::printf("  decoded    %s as a float tensor\n", format_bytes(tensor_bytes).c_str());
+  return 0;
+}
+
 }  // namespace
 
 Command add_info_command(CLI::App& app) {
@@ -166,15 +201,16 @@ Command add_info_command(CLI::App& app) {
     bool verify = false, json = false;
   };
   auto o = std::make_shared<Options>();
-  CLI::App* sub = app.add_subcommand("info", "Summarise and check a dataset directory");
-  sub->add_option("DIR", o->dir, "Capture session or rectified set directory")->required();
+  CLI::App* sub = app.add_subcommand("info", "Summarise and check a dataset directory or a UBO2014 .btf file");
+  sub->add_option("DIR", o->dir, "Capture session or rectified set directory, or a Bonn UBO2014 .btf file")->required();
   sub->add_flag("--verify", o->verify, "Also verify every frame's SHA-256");
   sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
   return {sub, [o] {
             const fs::path dir = o->dir;
             if (fs::exists(dir / "session.json")) return session_info(dir, o->verify, o->json);
             if (fs::exists(dir / "manifest.json")) return rectified_info(dir, o->json);
-            throw FileError(dir, "not a btfkit dataset (no session.json or manifest.json)");
+            if (is_ubo_btf_file(dir)) return ubo_btf_info(dir, o->json);
+            throw FileError(dir, "not a btfkit dataset (no session.json or manifest.json) nor a .btf file");
           }};
 }
 

@@ -5,8 +5,11 @@
 
 #include "cli/commands.hpp"
 #include "cli/common_options.hpp"
+#include "cli/distribution.hpp"
 
 int main(int argc, char** argv) {
+  // btfkit-mpi: MPI is set up before anything else (one process for btfkit).
+  const btfkit::cli::Distribution& processes = btfkit::cli::distribution();
   // Over a file-size limit (ulimit -f) a write then fails with EFBIG, which becomes the one-line
   // error and removes its temporary file, instead of the default: killed, temporaries left.
   std::signal(SIGXFSZ, SIG_IGN);
@@ -36,11 +39,14 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
+    if (processes.size > 1 && !app.got_subcommand("build"))
+      throw std::runtime_error("btfkit-mpi runs 'build' across processes; run the other commands with btfkit");
     for (const auto& c : commands)
       if (c.app->parsed()) return c.run();
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "btfkit: error: %s\n", e.what());
+    if (processes.size > 1) processes.abort(1);  // the others would wait for this one forever
     return 1;
   }
 }

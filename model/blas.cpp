@@ -37,4 +37,15 @@ void gemm_nt(Index m, Index n, Index k, const float* A, Index lda, const float* 
               to_blas(ldb), 0.0f, C, to_blas(ldc));
 }
 
+void gemm_tn(Index m, Index n, Index k, const float* A, Index lda, const float* B, Index ldb, float* C, Index ldc) {
+  single_threaded();
+  cblas_sgemm(CblasColMajor, CblasTrans, CblasNoTrans, to_blas(m), to_blas(n), to_blas(k), 1.0f, A, to_blas(lda), B,
+              to_blas(ldb), 0.0f, C, to_blas(ldc));
+}
+
+void gemv_n(Index m, Index n, const float* A, Index lda, const float* x, float* y) {
+  single_threaded();
+  cblas_sgemv(CblasColMajor, CblasNoTrans, to_blas(m), to_blas(n), 1.0f, A, to_blas(lda), x, 1, 0.0f, y, 1);
+}
+
 }  // namespace btfkit::model::blas

@@ -20,4 +20,10 @@ void syrk_lower_tn(Index n, Index k, const float* A, Index lda, float* C);
 // C (m x n, leading dimension ldc) = A B^T, A m x k (lda), B n x k (ldb).
 void gemm_nt(Index m, Index n, Index k, const float* A, Index lda, const float* B, Index ldb, float* C, Index ldc);
 
+// C (m x n, leading dimension ldc) = A^T B, A k x m (lda), B k x n (ldb).
+void gemm_tn(Index m, Index n, Index k, const float* A, Index lda, const float* B, Index ldb, float* C, Index ldc);
+
+// y (m) = A x, A m x n (lda), x n.
+void gemv_n(Index m, Index n, const float* A, Index lda, const float* x, float* y);
+
 }  // namespace btfkit::model::blas

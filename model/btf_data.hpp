@@ -55,10 +55,24 @@ struct BtfImage {
   std::function<Image()> decode;
 };
 
+// An image of the grid, decoded as assemble_btf decodes it.
+Image load_btf_image(const BtfImage& image);
+
 // Assembles the tensor from images on a (lights x views) grid. Throws btfkit::Error / FileError
 // for images of different sizes or unreadable files, and for images of one light (or view) whose
 // directions differ by more than 0.05 degrees: a light is one direction (a turntable session's
 // LED at two angles is two lights).
 BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views, int threads = 0);
+
+// What assemble_btf checks and records of the images, without making the tensor: each image is
+// loaded once (in parallel) and checked (its size against the first's, finite values, its mask,
+// its cell not taken before), then handed to `sink` from a worker thread, with cell = light +
+// lights * view and its mask (empty: all valid). `start` is called once, after the first image
+// is loaded (sizes known), before any sink. Returns the sizes, directions, `present` and
+// `missing_images`; the tensor, and the filling of holes, are the sink's (assemble_btf keeps the
+// images in memory, model/btf_scratch.hpp writes them to a file).
+using ImageSink = std::function<void(size_t cell, const Image& texture, const Image& mask)>;
+BtfData scan_btf_images(const std::vector<BtfImage>& images, int lights, int views, int threads,
+                        const std::function<void(const BtfData& sizes)>& start, const ImageSink& sink);
 
 }  // namespace btfkit::model

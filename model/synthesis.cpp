@@ -1,6 +1,10 @@
 #include "model/synthesis.hpp"
 
+#include <algorithm>
+
 #include "core/error.hpp"
+#include "core/parallel.hpp"
+#include "model/blas.hpp"
 
 namespace btfkit::model {
 
@@ -19,16 +23,23 @@ Image Synthesizer::render(const Eigen::VectorXf& l, const Eigen::VectorXf& v) co
   const Tensor& T = tt.basis;  // T, or the core Z when the texel mode is truncated
   const Index rows = T.dim(0), rl = T.dim(1), rv = T.dim(2);
   if (l.size() != rl || v.size() != rv) throw Error("synthesis: coefficient vectors do not match the model's ranks");
-  // Contract the view mode first (T as a (rows * rl) x rv matrix), then the light mode.
-  const Eigen::Map<const MatrixXf> by_view(T.data(), rows * rl, rv);
-  const Eigen::VectorXf tv = by_view * v;
-  const Eigen::Map<const MatrixXf> by_light(tv.data(), rows, rl);
+  // d(r) = sum_j v_j sum_i l_i T(r, i, j): per chunk of rows, T's rl x rv columns times their
+  // weights (a GEMV on OpenBLAS), so T is read once, from every core (it is the whole cost:
+  // docs/model-performance.md).
   Image img(model_.width, model_.height, model_.channels);
-  Eigen::Map<Eigen::VectorXf> out(img.pixels.data(), tt.texels());
-  if (tt.texels_truncated())
-    out = tt.U_texel * (by_light * l);
-  else
-    out = by_light * l;
+  Eigen::VectorXf core;  // Z's contraction, when the texel mode is truncated
+  if (tt.texels_truncated()) core.resize(rows);
+  Eigen::Map<Eigen::VectorXf> d(tt.texels_truncated() ? core.data() : img.pixels.data(), rows);
+  // The weights of T's rl x rv columns, l_i v_j, column i + rl j.
+  Eigen::VectorXf w(rl * rv);
+  for (Index j = 0; j < rv; ++j) w.segment(rl * j, rl) = l * v(j);
+  constexpr Index kChunk = 8192;
+  const Index chunks = (rows + kChunk - 1) / kChunk;
+  parallel_for(size_t(chunks), 0, [&](size_t c) {
+    const Index r0 = Index(c) * kChunk, n = std::min(kChunk, rows - r0);
+    blas::gemv_n(n, rl * rv, T.data() + r0, rows, w.data(), d.data() + r0);
+  });
+  if (tt.texels_truncated()) Eigen::Map<Eigen::VectorXf>(img.pixels.data(), tt.texels()) = tt.U_texel * core;
   return img;
 }
 

@@ -29,6 +29,11 @@ double energy(const Tensor& t) {
   return e;
 }
 
+// Orthonormal projections: ||D - D_hat||^2 = ||D||^2 - ||T||^2 (a pass over T, not D).
+double error_from_energies(double total, const Tensor& basis) {
+  return total > 0 ? std::sqrt(std::max(0.0, total - energy(basis)) / total) : 0.0;
+}
+
 Index choose_rank(const std::vector<double>& sv, Index fixed, double budget, bool by_error) {
   if (by_error) return rank_for_energy(sv, budget);
   const Index all = Index(sv.size());
@@ -133,8 +138,7 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
       m.basis = mode_product(Dl, m.U_view.transpose(), kView);
     }
   }
-  // Orthonormal projections: ||D - D_hat||^2 = ||D||^2 - ||T||^2.
-  auto error_of = [&](const Tensor& basis) { return total > 0 ? std::sqrt(std::max(0.0, total - energy(basis)) / total) : 0.0; };
+  auto error_of = [&](const Tensor& basis) { return error_from_energies(total, basis); };
   m.relative_error = error_of(m.basis);
 
   if (o.method == Method::Hooi) {
@@ -157,6 +161,96 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
   if (texels) {
     truncate_texel_mode(m, o.texel_rank, budget, by_error);
     m.relative_error = error_of(m.basis);
+  }
+  return m;
+}
+
+TensorTextures decompose_streamed(TexelBlockSource& source, const DecompositionOptions& o, const StreamingOptions& s) {
+  if (o.method == Method::Hooi)
+    throw Error("out of core: HOOI iterates over the data tensor many times; use sthosvd or hosvd");
+  if (o.target_error < 0 || o.illum_rank < 0 || o.view_rank < 0 || o.texel_rank < 0)
+    throw Error("TensorTextures: ranks and target error must not be negative");
+  if (s.block_rows < 1) throw Error("out of core: a block needs at least one texel row");
+  const Index T = source.texels(), L = source.lights(), V = source.views();
+  const int passes = o.method == Method::Hosvd ? 2 : 3;
+  // One block buffer at a time (the memory of a pass): the full blocks', then the last, shorter
+  // block's in its place.
+  const Index rows = std::min(s.block_rows, T);
+  Tensor buffer;
+  auto each_block = [&](int pass, const char* name, const std::function<void(Index first, const Tensor& block)>& f) {
+    for (Index first = 0; first < T; first += rows) {
+      const Index n = std::min(rows, T - first);
+      if (buffer.modes() == 0 || buffer.dim(0) != n) {
+        buffer = Tensor();
+        buffer = Tensor::uninitialized({n, L, V});
+      }
+      source.read(first, buffer);
+      f(first, buffer);
+      if (s.progress) s.progress(pass, passes, name, first + n);
+    }
+  };
+  MatrixXd G1 = MatrixXd::Zero(L, L), G2 = MatrixXd::Zero(V, V);
+  each_block(1, "both Grams", [&](Index, const Tensor& block) {
+    const ModeGrams12 g = mode_grams_12(block);
+    G1 += g.mode1;
+    G2 += g.mode2;
+  });
+  if (s.sum) {
+    s.sum(G1);
+    s.sum(G2);
+  }
+  const double total = G1.trace();
+  const bool by_error = o.target_error > 0;
+  const bool texels = by_error ? o.truncate_texels : o.texel_rank > 0;
+  const double budget = o.target_error * o.target_error * total / (texels ? 3 : 2);
+  const ModeBasis first_l = mode_basis_from_gram(G1), first_v = mode_basis_from_gram(G2);
+  TensorTextures m;
+  m.illum_singular_values = first_l.singular_values;
+  m.view_singular_values = first_v.singular_values;
+  const Index rl = choose_rank(first_l.singular_values, o.illum_rank, budget, by_error);
+  const Index rv = choose_rank(first_v.singular_values, o.view_rank, budget, by_error);
+  // As decompose(): ST-HOSVD truncates first the mode that shrinks the tensor most.
+  const bool views_first = double(V) / double(rv) >= double(L) / double(rl);
+  if (o.method == Method::Hosvd) {
+    m.U_illum = first_l.U.leftCols(rl);
+    m.U_view = first_v.U.leftCols(rv);
+  } else {
+    // The first mode's matrix from pass 1, the other's from the Gram of the blocks projected onto it.
+    const size_t first = views_first ? kView : kIllum, second = views_first ? kIllum : kView;
+    const MatrixXf U_first = views_first ? MatrixXf(first_v.U.leftCols(rv)) : MatrixXf(first_l.U.leftCols(rl));
+    const Index n = views_first ? L : V;
+    MatrixXd G = MatrixXd::Zero(n, n);
+    each_block(2, views_first ? "illumination Gram" : "view Gram", [&](Index, const Tensor& block) {
+      G += mode_gram(mode_product(block, U_first.transpose(), first), second);
+    });
+    if (s.sum) s.sum(G);
+    const ModeBasis b = mode_basis_from_gram(G);
+    const MatrixXf U_second = b.U.leftCols(by_error ? rank_for_energy(b.singular_values, budget) : (views_first ? rl : rv));
+    m.U_view = views_first ? U_first : U_second;
+    m.U_illum = views_first ? U_second : U_first;
+  }
+  const Index kl = m.U_illum.cols(), kv = m.U_view.cols();
+  const double basis_bytes = double(T) * double(kl) * double(kv) * sizeof(float);
+  if (s.max_basis_bytes > 0 && basis_bytes > s.max_basis_bytes)
+    throw Error("out of core: the model at ranks " + std::to_string(kl) + " x " + std::to_string(kv) + " takes " +
+                std::to_string(basis_bytes / 1048576.0) + " MiB, more than the " +
+                std::to_string(s.max_basis_bytes / 1048576.0) + " MiB the memory limit leaves it (give lower ranks, "
+                "or a larger --memory-limit)");
+  m.basis = Tensor::uninitialized({T, kl, kv});
+  // The projections in the order decompose() applies them (the same float rounding).
+  const bool illum_first = o.method == Method::Hosvd || !views_first;
+  each_block(passes, "projection", [&](Index first, const Tensor& block) {
+    const Tensor b = illum_first
+                         ? mode_product(mode_product(block, m.U_illum.transpose(), kIllum), m.U_view.transpose(), kView)
+                         : mode_product(mode_product(block, m.U_view.transpose(), kView), m.U_illum.transpose(), kIllum);
+    const Index n = b.dim(0);
+    for (Index c = 0; c < kl * kv; ++c) std::copy_n(b.data() + c * n, n, m.basis.data() + c * T + first);
+  });
+  if (s.gather && !s.gather(m.basis)) return m;  // another process has the whole T
+  m.relative_error = error_from_energies(total, m.basis);
+  if (texels) {
+    truncate_texel_mode(m, o.texel_rank, budget, by_error);
+    m.relative_error = error_from_energies(total, m.basis);
   }
   return m;
 }

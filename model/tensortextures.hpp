@@ -14,10 +14,12 @@
 // illumination and view matrices): U_texel spans the leading left singular vectors of T's texel
 // unfolding, found from its small (R_illum R_view)^2 column Gram, and the model keeps the core
 // Z = T x_texels U_texel^T instead of T (T ~ Z x_texels U_texel).
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "model/nmode_svd.hpp"
+#include "model/texel_block_source.hpp"
 
 namespace btfkit::model {
 
@@ -56,6 +58,27 @@ struct TensorTextures {
 
 // D must have 3 modes (texels, illuminations, views).
 TensorTextures decompose(const Tensor& D, const DecompositionOptions& options);
+
+// Out of core: the same decomposition (hosvd or sthosvd; HOOI is refused), reading D from a
+// source one block of texel rows at a time, never holding it: one pass for both Grams, for
+// sthosvd one for the second mode's Gram of the partly projected blocks, and one that projects
+// each block into its rows of T. The passes and their bytes: docs/model-performance.md.
+struct StreamingOptions {
+  Index block_rows = 65536;  // texel rows per block: a block is block_rows x lights x views floats
+  // The largest T allowed (texels x R_illum x R_view floats), in bytes, checked as soon as the
+  // ranks are known, before T is allocated (0: any). A memory limit's share for the model.
+  double max_basis_bytes = 0;
+  // After each block: the pass (1-based) of `passes`, its name, and the texel rows done in it.
+  std::function<void(int pass, int passes, const std::string& name, Index rows_done)> progress;
+  // Across processes (btfkit-mpi): the source is this process's slab of texel rows. `sum` makes
+  // a matrix the sum of its values over all processes (MPI_Allreduce); `gather` collects the
+  // slabs of T into the whole T on the first process and says whether this is it. The others
+  // then return their slab's T, without the error or a texel truncation. Empty: one process.
+  std::function<void(MatrixXd&)> sum;
+  std::function<bool(Tensor& basis)> gather;
+};
+TensorTextures decompose_streamed(TexelBlockSource& D, const DecompositionOptions& options,
+                                  const StreamingOptions& streaming);
 
 // T x_illum U_illum x_view U_view (T = Z x_texels U_texel if truncated): the model's
 // reconstruction of every sampled image.

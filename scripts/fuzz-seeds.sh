@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates tests/fuzz/corpus/, the fuzz targets' seeds (docs/fuzzing.md), from what btfkit
 # itself writes for small simulated rigs: sessions, sets, models, cameras, radiometry, photos and
-# zips, plus the example rig files. Needs build/btfkit (scripts/build.sh), jq and zip. A few
-# minutes; only for when a file format changes (the corpus is committed).
+# zips, plus the example rig files and small UBO2014 .btf files. Needs build/btfkit and
+# build/tests/test_core (scripts/build.sh), jq and zip. A few minutes; only for when a file format
+# changes (the corpus is committed).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 b=$root/build/btfkit
@@ -11,7 +12,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 out=$root/tests/fuzz/corpus
 rm -rf "$out"
-mkdir -p "$out"/{model_file,json_readers,image_decode,zip_archive}
+mkdir -p "$out"/{model_file,json_readers,image_decode,zip_archive,ubo_btf}
 
 # json_readers seeds: the reader's index byte (tests/fuzz/fuzz_json_readers.cpp, kReaders), then
 # its files joined by NUL.
@@ -107,4 +108,6 @@ cp small.jpg "bonn/tl015 pl000 tv000 pv000.jpg"
 cp small.jpg "bonn/tl030 pl090 tv015 pv000.jpg"
 zip -q -0 "$out/zip_archive/bonn-stored.zip" bonn/*.jpg
 zip -q -9 "$out/zip_archive/bonn-deflated.zip" bonn/*.jpg small.png
+# ubo_btf seeds: small UBO2014 .btf files from the tests' writer (tests/support/ubo_btf_writer.hpp).
+BTFKIT_FUZZ_SEED_DIR=$out/ubo_btf "$root/build/tests/test_core" "write the UBO2014 .btf fuzz seeds" >/dev/null
 echo "fuzz-seeds: $(find "$out" -type f | wc -l) seeds, $(du -sh "$out" | cut -f1), in $out"

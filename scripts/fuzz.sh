@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs btfkit's libFuzzer targets long (docs/fuzzing.md): scripts/fuzz.sh [SECONDS] [TARGET...]
-# runs each target (default: all four) for SECONDS (default 3600) from its seed corpus and what
+# runs each target (default: all five) for SECONDS (default 3600) from its seed corpus and what
 # earlier runs found (build-sanitize/tests/fuzz/corpus/), with both cores (-fork=JOBS), then
 # prints how many inputs it executed. A finding stops the target and leaves crash-*, leak-*,
 # oom-* or timeout-* in build-sanitize/tests/fuzz/findings/; reproduce with
@@ -10,7 +10,7 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 seconds=${1:-3600}
 [[ $# -gt 0 ]] && shift
 targets=("$@")
-((${#targets[@]})) || targets=(model_file json_readers image_decode zip_archive)
+((${#targets[@]})) || targets=(model_file json_readers image_decode zip_archive ubo_btf)
 source "$root/scripts/sanitizer-build.sh"
 "$root/scripts/install-deps.sh"
 build_targets=()

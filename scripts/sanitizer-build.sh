@@ -2,7 +2,8 @@
 # the sanitizer tree of MODE (address: build-sanitize/, ASan + UBSan and the libFuzzer targets;
 # thread: build-tsan/, TSan) with clang, asserts kept (RelWithDebInfo at -O2, without NDEBUG),
 # builds TARGETs (all when none), sets $build to the tree and exports the sanitizers' options.
-# Under CI=true warnings are errors.
+# Under CI=true warnings are errors. btfkit-mpi is not built there (BTFKIT_MPI=OFF): Open MPI is
+# not instrumented, and the release tree runs the MPI test.
 sanitizer_build() {
   local mode=$1
   shift
@@ -11,7 +12,7 @@ sanitizer_build() {
   local werror=OFF
   [[ "${CI:-}" == "true" ]] && werror=ON
   local common=(-G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only"
-                -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DBTFKIT_BUILD_BENCH=OFF -DBTFKIT_WERROR=$werror)
+                -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DBTFKIT_BUILD_BENCH=OFF -DBTFKIT_MPI=OFF -DBTFKIT_WERROR=$werror)
   if [[ $mode == address ]]; then
     build=$root/build-sanitize
     cmake -S "$root" -B "$build" "${common[@]}" -DBTFKIT_SANITIZE=address -DBTFKIT_FUZZ=ON \

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Quick start, second command: install what is missing, build, and run the whole test suite
 # (release build, GCC; under CI=true warnings are errors). Then the whole suite again under
-# AddressSanitizer + UndefinedBehaviorSanitizer with asserts kept, with the four fuzz targets
+# AddressSanitizer + UndefinedBehaviorSanitizer with asserts kept, with the five fuzz targets
 # (20 s each), and the threaded suites (capture session, rectify batch, parallel_for) under
 # ThreadSanitizer (docs/fuzzing.md). Arguments go to the release ctest (e.g. -R core:).
 set -euo pipefail

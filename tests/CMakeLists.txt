@@ -41,6 +41,18 @@ foreach(device_test IN ITEMS
   set_tests_properties("acquisition: ${device_test}" PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
 btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_core nlohmann_json::nlohmann_json)
+# The MPI build (tests/cli/test_mpi.cpp) runs where btfkit-mpi is built; elsewhere a test says why
+# it did not run (CTest shows it as skipped).
+if(TARGET btfkit-mpi)
+  target_compile_definitions(test_cli PRIVATE BTFKIT_MPI_BINARY="$<TARGET_FILE:btfkit-mpi>"
+                                              BTFKIT_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(test_cli btfkit-mpi)
+else()
+  add_test(NAME "cli: mpirun -np 2 and -np 3 build the model of one process (skipped: no btfkit-mpi in this tree)"
+           COMMAND sh -c "echo 'btfkit-mpi is not built here: MPI (Debian libopenmpi-dev, openmpi-bin) was not found, or BTFKIT_MPI is OFF (the sanitizer trees)'; exit 77")
+  set_tests_properties("cli: mpirun -np 2 and -np 3 build the model of one process (skipped: no btfkit-mpi in this tree)"
+                       PROPERTIES SKIP_RETURN_CODE 77)
+endif()
 
 # catch_discover_tests passes test names through CMake lists: a name with ';' or '[' would be
 # split or merged (and, without --warn NoTests above, its halves would pass without running).

@@ -9,6 +9,7 @@
 
 #include "core/image.hpp"
 #include "support/run_btfkit.hpp"
+#include "support/synthesis_gap.hpp"
 #include "support/temp_dir.hpp"
 #include "support/zip_writer.hpp"
 
@@ -188,6 +189,33 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
   CHECK(ev["held_out_views"]["rmse"].get<double>() > 0);
   const Result y = run("synth " + m + " --view 30,45 --light 20,100 --out " + (dir.path / "t.exr").string(), dir.path);
   CHECK(y.code == 0);
+  SECTION("out of core: the scratch file's blocks build the in-memory model") {
+    const Result o = run("build " + r + " --out " + (dir.path / "o.btfm").string() + " --ranks 0,5,4 --out-of-core --json", dir.path);
+    REQUIRE(o.code == 0);
+    const auto jo = nlohmann::json::parse(o.out);
+    CHECK(jo["memory"]["out_of_core"] == true);
+    CHECK(j["memory"]["out_of_core"] == false);
+    CHECK(jo["memory"]["block_rows"].get<long>() > 0);
+    for (const char* mode : {"illum", "view"})
+      for (size_t k = 0; k < j["singular_values"][mode].size(); ++k)
+        CHECK(jo["singular_values"][mode][k].get<double>() == Approx(j["singular_values"][mode][k].get<double>()).epsilon(1e-9));
+    CHECK(jo["relative_error"].get<double>() == Approx(j["relative_error"].get<double>()).epsilon(1e-9));
+    CHECK(jo["filled_values"] == j["filled_values"]);
+    CHECK(jo["missing_images"] == j["missing_images"]);
+    // The same textures synthesised from both models.
+    CHECK(btfkit::test::synthesis_gap(m, dir.path / "o.btfm", dir.path) <= 1e-5);
+    // What an out-of-core build cannot do is refused before anything is written.
+    const Result small = run("build " + r + " --out " + (dir.path / "x.btfm").string() + " --memory-limit 20M", dir.path);
+    CHECK(small.code == 1);
+    CHECK_THAT(small.err, Contains("the memory limit of 20 MiB is too small for this build even out of core: it needs at least"));
+    const Result fill = run("build " + r + " --out " + (dir.path / "x.btfm").string() + " --out-of-core --fill complete", dir.path);
+    CHECK_THAT(fill.err, Contains("--fill complete needs the data tensor in memory"));
+    const Result inside = run("build " + r + " --out " + (dir.path / "x.btfm").string() + " --out-of-core --scratch " + r + "/textures", dir.path);
+    CHECK(inside.code == 1);
+    const Result size = run("build " + r + " --out " + (dir.path / "x.btfm").string() + " --memory-limit 8Q", dir.path);
+    CHECK_THAT(size.err, Contains("--memory-limit: '8Q' is not a size (such as 8G, 512M, 1.5T or a number of bytes)"));
+    CHECK_FALSE(fs::exists(dir.path / "x.btfm"));
+  }
   SECTION("new directions: the training set itself is predicted exactly as reconstructed, a second capture by interpolation") {
     const Result same = run("eval " + m + " " + r + " --json --holdout 0 --novel " + r, dir.path);
     REQUIRE(same.code == 0);
