@@ -14,6 +14,7 @@
 #include "core/direction.hpp"
 #include "core/parallel.hpp"
 #include "model/blas.hpp"
+#include "model/gram_kernel.hpp"
 #include "model/synthesis.hpp"
 #include "model/tensortextures.hpp"
 #include "sim/hemisphere.hpp"
@@ -112,7 +113,8 @@ int main(int argc, char** argv) {
     const ModeGrams12 grams = mode_grams_12(D);
     const double gs = seconds(g);
     const double f = double(T) * L * V * (L + 1) + double(T) * L * V * (V + 1);
-    std::printf("both Gram matrices in one pass: %.2f s (%.1f GFLOP/s)\n", gs, f / gs / 1e9);
+    std::printf("both Gram matrices in one pass (%s Gram kernel): %.2f s (%.1f GFLOP/s)\n", gram_kernel_name().c_str(), gs,
+                f / gs / 1e9);
   }
   DecompositionOptions o;
   o.method = parse_method(method);
@@ -132,20 +134,22 @@ int main(int argc, char** argv) {
   const double build_s = seconds(t);
   std::printf("%s decomposition, first run (memory never touched before): %.1f s\n", method.c_str(), cold_s);
   const double basis_gb = double(m.storage_floats()) * 4 / 1e9, data_gb = double(D.size()) * 4 / 1e9;
-  // Flops of the products ST-HOSVD does (views first when V/rv >= L/rl): two Grams of D
-  // (symmetric rank updates: T L V (L+1) and T L V (V+1) multiply-adds), the projection onto
-  // U_view (2 T L V rv), the Gram of that (T rv L (L+1)), the projection onto U_illum (2 T L rl rv).
-  const double TL = double(T) * L;
-  const double flops = TL * V * (L + 1) + TL * V * (V + 1) + 2 * TL * V * rv + double(T) * rv * L * (L + 1) + 2 * TL * rl * rv;
+  // Flops of the products a fixed-rank ST-HOSVD does, views first when V/rv >= L/rl (else the
+  // same with the modes swapped): the Gram of D's first mode (a symmetric rank update: T L V (V+1)
+  // multiply-adds), the projection onto U_view (2 T L V rv), the Gram of that (T rv L (L+1)), the
+  // projection onto U_illum (2 T L rl rv).
+  const bool views = double(V) / rv >= double(L) / rl;
+  const double n1 = views ? V : L, n2 = views ? L : V, r1 = views ? rv : rl;
+  const double N = double(T) * L * V;
+  const double flops = N * (n1 + 1) + 2 * N * r1 + N / n1 * r1 * (n2 + 1) + 2 * double(T) * rl * rv * n2;
   std::printf("%s ranks %ld,%ld,%ld: %.1f s, relative error %.4f, basis %.2f GB, peak RSS %.2f GiB = %.2fx (data + basis)\n",
               method.c_str(), long(rt), long(rl), long(rv), build_s, m.relative_error, basis_gb, peak_gib(),
               peak_gib() * 1.073741824 / (data_gb + basis_gb));
-  // The bound: the products at the GEMM peak plus the three reads of D from memory (two by the
-  // Grams' loop, one by the projection onto U_view) at the measured read rate
-  // (docs/model-performance.md).
-  const double bound = flops / (peak_gflops * 1e9) + 3 * read_s;
-  std::printf("products: %.0f GFLOP (ST-HOSVD count); bound %.1f s (products at peak %.1f s + 3 reads %.1f s): %.2fx the bound\n",
-              flops / 1e9, bound, flops / (peak_gflops * 1e9), 3 * read_s, build_s / bound);
+  // The bound: the products at the GEMM peak plus the two reads of D from memory (one by the
+  // Gram, one by the first projection) at the measured read rate (docs/model-performance.md).
+  const double bound = flops / (peak_gflops * 1e9) + 2 * read_s;
+  std::printf("products: %.0f GFLOP (ST-HOSVD count); bound %.2f s (products at peak %.2f s + 2 reads %.2f s): %.2fx the bound\n",
+              flops / 1e9, bound, flops / (peak_gflops * 1e9), 2 * read_s, build_s / bound);
 
   Model model;
   model.tt = m;

@@ -1,9 +1,13 @@
 #!/usr/bin/env python3
-"""The numpy reference of bench_model: a plain Gram-based ST-HOSVD (views first) of a tensor of
+"""The numpy reference of bench_model: a plain Gram-based ST-HOSVD (views first: only the view
+Gram of D, then the illumination Gram of the projected tensor) of a tensor of
 the same size and layout (views x lights x texels, texels fastest, float32), in blocks of 8192
 texels, on numpy's BLAS (OpenBLAS on Debian). Run by bench/model_speed.sh beside bench_model.
 
-    python3 bench/model_numpy.py [illum_rank view_rank] [texels]
+    python3 bench/model_numpy.py [illum_rank view_rank] [texels] [--both-grams]
+
+--both-grams also forms the illumination Gram of D in the first loop, as btfkit did before
+2026-12-24 and as the script issue 14 measured did (two Grams of D: its 282 GFLOP count).
 """
 import resource
 import sys
@@ -11,6 +15,8 @@ import time
 
 import numpy as np
 
+both_grams = "--both-grams" in sys.argv
+sys.argv = [a for a in sys.argv if a != "--both-grams"]
 rl = int(sys.argv[1]) if len(sys.argv) > 2 else 16
 rv = int(sys.argv[2]) if len(sys.argv) > 2 else 16
 T = int(sys.argv[3]) if len(sys.argv) > 3 else 256 * 256 * 3
@@ -38,11 +44,12 @@ print(f"data {V} x {L} x {T} float32 = {D.nbytes / 1e9:.2f} GB")
 
 def sthosvd(D):
     t0 = time.perf_counter()
-    GL = np.zeros((L, L))
     GV = np.zeros((V, V))
-    for s in range(0, T, B):
+    GL = np.zeros((L, L))
+    for s in range(0, T, B):                                   # the view Gram of D: one pass
         X = D[:, :, s:s + B]                                   # V x L x b
-        GL += np.matmul(X, X.transpose(0, 2, 1)).sum(0)        # sum_v X_v X_v^T
+        if both_grams:
+            GL += np.matmul(X, X.transpose(0, 2, 1)).sum(0)    # sum_v X_v X_v^T, unused after
         Y = np.ascontiguousarray(X.transpose(1, 0, 2))         # L x V x b
         GV += np.matmul(Y, Y.transpose(0, 2, 1)).sum(0)
     t_gram = time.perf_counter() - t0
@@ -53,7 +60,7 @@ def sthosvd(D):
         GL2 += Dv[r] @ Dv[r].T
     Ul = np.linalg.eigh(GL2)[1][:, ::-1][:, :rl].astype(np.float32)
     core = np.matmul(Ul.T[None, :, :], Dv)                     # rv x rl x T: the basis T
-    total = np.trace(GL)
+    total = np.trace(GV)
     err = np.sqrt(max(0.0, total - float(np.sum(core.astype(np.float64) ** 2))) / total)
     return time.perf_counter() - t0, t_gram, err
 
@@ -62,5 +69,5 @@ def sthosvd(D):
 cold = sthosvd(D)[0]
 t_all, t_gram, err = sthosvd(D)
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-print(f"numpy sthosvd ranks {rl},{rv}: first run {cold:.1f} s, second {t_all:.1f} s (Grams {t_gram:.1f} s), "
+print(f"numpy sthosvd ranks {rl},{rv}{' (both Grams of D)' if both_grams else ''}: first run {cold:.1f} s, second {t_all:.1f} s (Grams {t_gram:.1f} s), "
       f"relative error {err:.4f}, peak RSS {peak:.2f} GiB")

@@ -10,3 +10,5 @@ echo "== btfkit: build/bench/bench_model $rl $rv sthosvd"
 "$root/build/bench/bench_model" "$rl" "$rv" sthosvd
 echo "== numpy $(/usr/bin/python3 -c 'import numpy; print(numpy.__version__)'): bench/model_numpy.py $rl $rv"
 /usr/bin/python3 "$root/bench/model_numpy.py" "$rl" "$rv"
+echo "== numpy, both Grams of D (the reference issue 14 measured): bench/model_numpy.py $rl $rv --both-grams"
+/usr/bin/python3 "$root/bench/model_numpy.py" "$rl" "$rv" --both-grams

@@ -7,6 +7,7 @@
 #include "core/error.hpp"
 #include "core/parallel.hpp"
 #include "model/blas.hpp"
+#include "model/gram_kernel.hpp"
 
 namespace btfkit::model {
 
@@ -132,15 +133,16 @@ MatrixXd mode_gram(const Tensor& A, size_t mode, int threads) {
   std::vector<std::vector<float>> scratch(size_t(workers), std::vector<float>(size_t(I * I)));
   parallel_for_workers(work.size(), workers, [&](size_t i, int w) {
     const Chunk& c = work[i];
-    blas::syrk_lower_tn(I, c.rows, A.data() + c.block * lo * I + c.row, lo, scratch[size_t(w)].data());
+    gram_lower_tn(I, c.rows, A.data() + c.block * lo * I + c.row, lo, scratch[size_t(w)].data());
     add_lower(scratch[size_t(w)], I, partial[size_t(w)]);
   });
   return symmetric_from_lower(sum(partial));
 }
 
-ModeGrams12 mode_grams_12(const Tensor& A, int threads) {
+ModeGrams12 mode_grams_12(const Tensor& A, int threads, WhichGrams which) {
   if (A.modes() != 3) throw Error("mode_grams_12: the tensor must have 3 modes");
-  const Index P = A.dim(0), L = A.dim(1), V = A.dim(2);
+  const Index P = A.dim(0), L = which.mode1 ? A.dim(1) : 0, V = which.mode2 ? A.dim(2) : 0;
+  const Index stride1 = P * A.dim(1);  // between the mode-2 slices
   // One loop over blocks of mode-0 rows (all of modes 1 and 2: rows x L x V floats), each feeding
   // both Grams: V rank updates of the mode-1 Gram (each a rows x L slice, leading dimension P) and
   // L of the mode-2 Gram (rows x V, leading dimension P L). Blocks that fit in cache (tried: 79,
@@ -153,14 +155,16 @@ ModeGrams12 mode_grams_12(const Tensor& A, int threads) {
   parallel_for_workers(work.size(), workers, [&](size_t i, int w) {
     const Chunk& c = work[i];
     std::vector<float>& g = scratch[size_t(w)];
-    for (Index v = 0; v < V; ++v) {
-      blas::syrk_lower_tn(L, c.rows, A.data() + c.row + P * L * v, P, g.data());
-      add_lower(g, L, part1[size_t(w)]);
-    }
-    for (Index l = 0; l < L; ++l) {
-      blas::syrk_lower_tn(V, c.rows, A.data() + c.row + P * l, P * L, g.data());
-      add_lower(g, V, part2[size_t(w)]);
-    }
+    if (which.mode1)
+      for (Index v = 0; v < A.dim(2); ++v) {
+        gram_lower_tn(L, c.rows, A.data() + c.row + stride1 * v, P, g.data());
+        add_lower(g, L, part1[size_t(w)]);
+      }
+    if (which.mode2)
+      for (Index l = 0; l < A.dim(1); ++l) {
+        gram_lower_tn(V, c.rows, A.data() + c.row + P * l, stride1, g.data());
+        add_lower(g, V, part2[size_t(w)]);
+      }
   });
   return {symmetric_from_lower(sum(part1)), symmetric_from_lower(sum(part2))};
 }

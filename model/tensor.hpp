@@ -68,10 +68,15 @@ MatrixXd mode_gram(const Tensor& A, size_t mode, int threads = 0);
 
 // The Gram matrices of modes 1 and 2 of a 3-mode tensor in one pass over its buffer (blocks of
 // mode-0 rows read once for both); equal to mode_gram(A, 1) and mode_gram(A, 2). The trace of
-// either is ||A||^2, summed in double.
+// either is ||A||^2, summed in double. `which` leaves one out (returned empty, 0 x 0): the other
+// is then summed over the same blocks of mode-0 rows, so a tensor split into slabs of whole
+// blocks gives the same sums slab by slab.
 struct ModeGrams12 {
   MatrixXd mode1, mode2;
 };
-ModeGrams12 mode_grams_12(const Tensor& A, int threads = 0);
+struct WhichGrams {
+  bool mode1 = true, mode2 = true;
+};
+ModeGrams12 mode_grams_12(const Tensor& A, int threads = 0, WhichGrams which = {});
 
 }  // namespace btfkit::model

@@ -34,10 +34,89 @@ double error_from_energies(double total, const Tensor& basis) {
   return total > 0 ? std::sqrt(std::max(0.0, total - energy(basis)) / total) : 0.0;
 }
 
+Index fixed_rank(Index fixed, Index dim) {
+  return fixed > 0 ? std::min(fixed, dim) : dim;
+}
+
 Index choose_rank(const std::vector<double>& sv, Index fixed, double budget, bool by_error) {
-  if (by_error) return rank_for_energy(sv, budget);
-  const Index all = Index(sv.size());
-  return fixed > 0 ? std::min(fixed, all) : all;
+  return by_error ? rank_for_energy(sv, budget) : fixed_rank(fixed, Index(sv.size()));
+}
+
+// ST-HOSVD truncates first the mode whose ratio of dimension to rank is larger: it shrinks the
+// tensor most, so the second Gram is computed on a smaller tensor.
+bool views_first(Index lights, Index views, Index illum_rank, Index view_rank) {
+  return double(views) / double(view_rank) >= double(lights) / double(illum_rank);
+}
+
+// The Grams of D the first pass forms: both, except for a fixed-rank ST-HOSVD (and HOOI, which
+// starts from it), whose order follows from the dimensions: it needs the first mode's only (one
+// pass over D at half the flops).
+WhichGrams first_pass_grams(const DecompositionOptions& o, Index L, Index V) {
+  if (o.method == Method::Hosvd || o.target_error > 0) return {};
+  const bool views = views_first(L, V, fixed_rank(o.illum_rank, L), fixed_rank(o.view_rank, V));
+  return {.mode1 = !views, .mode2 = views};
+}
+
+double energy_from_grams(const ModeGrams12& g) {
+  return g.mode1.size() > 0 ? g.mode1.trace() : g.mode2.trace();
+}
+
+// One Gram of a 3-mode tensor, summed over chunks of texel rows (mode_grams_12), so that a
+// tensor read in blocks of whole chunks sums it exactly as the whole tensor does.
+MatrixXd gram_by_texel_rows(const Tensor& A, size_t mode) {
+  const ModeGrams12 g = mode_grams_12(A, 0, {.mode1 = mode == kIllum, .mode2 = mode == kView});
+  return mode == kIllum ? g.mode1 : g.mode2;
+}
+
+// HOSVD: both mode matrices from D's Grams.
+void set_hosvd(TensorTextures& m, const ModeGrams12& g, const DecompositionOptions& o, double budget) {
+  const bool by_error = o.target_error > 0;
+  const ModeBasis bl = mode_basis_from_gram(g.mode1), bv = mode_basis_from_gram(g.mode2);
+  m.illum_singular_values = bl.singular_values;
+  m.view_singular_values = bv.singular_values;
+  m.U_illum = bl.U.leftCols(choose_rank(bl.singular_values, o.illum_rank, budget, by_error));
+  m.U_view = bv.U.leftCols(choose_rank(bv.singular_values, o.view_rank, budget, by_error));
+}
+
+// ST-HOSVD after its first pass: the order, the ranks and the first mode's basis of D.
+struct SequentialStart {
+  bool views = true;                   // the view mode first
+  size_t mode_a = 0, mode_b = 0;       // the first and the second mode
+  Index second_rank = 0;               // with a target error, chosen from the second Gram instead
+  ModeBasis first;
+  MatrixXf U_first;                    // first.U truncated to the first mode's rank
+};
+SequentialStart sequential_start(const ModeGrams12& g, const DecompositionOptions& o, Index L, Index V, double budget) {
+  Index rl = fixed_rank(o.illum_rank, L), rv = fixed_rank(o.view_rank, V);
+  SequentialStart st;
+  if (o.target_error > 0) {  // both spectra of D choose the ranks, and so the order
+    ModeBasis bl = mode_basis_from_gram(g.mode1), bv = mode_basis_from_gram(g.mode2);
+    rl = rank_for_energy(bl.singular_values, budget);
+    rv = rank_for_energy(bv.singular_values, budget);
+    st.views = views_first(L, V, rl, rv);
+    st.first = std::move(st.views ? bv : bl);
+  } else {
+    st.views = views_first(L, V, rl, rv);
+    st.first = mode_basis_from_gram(st.views ? g.mode2 : g.mode1);
+  }
+  st.mode_a = st.views ? kView : kIllum;
+  st.mode_b = st.views ? kIllum : kView;
+  st.second_rank = st.views ? rl : rv;
+  st.U_first = st.first.U.leftCols(st.views ? rv : rl);
+  return st;
+}
+
+// The rest of ST-HOSVD from the second mode's Gram of D projected onto U_first. The spectra
+// reported are the ones it truncated: the first mode's of D, the second's of the projected
+// tensor, so the squared error is exactly the sum of the discarded squares of both.
+void finish_sequential(TensorTextures& m, const SequentialStart& st, const MatrixXd& second_gram,
+                       const DecompositionOptions& o, double budget) {
+  const ModeBasis second = mode_basis_from_gram(second_gram);
+  const Index rank = o.target_error > 0 ? rank_for_energy(second.singular_values, budget) : st.second_rank;
+  (st.views ? m.view_singular_values : m.illum_singular_values) = st.first.singular_values;
+  (st.views ? m.illum_singular_values : m.view_singular_values) = second.singular_values;
+  (st.views ? m.U_view : m.U_illum) = st.U_first;
+  (st.views ? m.U_illum : m.U_view) = second.U.leftCols(rank);
 }
 
 // Truncates the texel mode of m.basis (T) to `rank` columns, last in ST-HOSVD order. T's texel
@@ -98,45 +177,21 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
   if (D.modes() != 3) throw Error("TensorTextures: the data tensor must have 3 modes (texels, illuminations, views)");
   if (o.target_error < 0 || o.illum_rank < 0 || o.view_rank < 0 || o.texel_rank < 0)
     throw Error("TensorTextures: ranks and target error must not be negative");
-  // One pass over D: both Grams, and ||D||^2 as the illumination Gram's trace (summed in double).
-  const ModeGrams12 grams = mode_grams_12(D);
-  const double total = grams.mode1.trace();
   const bool by_error = o.target_error > 0;
   const bool texels = by_error ? o.truncate_texels : o.texel_rank > 0;
+  // One pass over D for its Grams, and ||D||^2 as a Gram's trace (summed in double).
+  const ModeGrams12 grams = mode_grams_12(D, 0, first_pass_grams(o, D.dim(kIllum), D.dim(kView)));
+  const double total = energy_from_grams(grams);
   const double budget = o.target_error * o.target_error * total / (texels ? 3 : 2);  // per decomposed mode
   TensorTextures m;
-
   if (o.method == Method::Hosvd) {
-    const ModeBasis bl = mode_basis_from_gram(grams.mode1);
-    const ModeBasis bv = mode_basis_from_gram(grams.mode2);
-    m.illum_singular_values = bl.singular_values;
-    m.view_singular_values = bv.singular_values;
-    m.U_illum = bl.U.leftCols(choose_rank(bl.singular_values, o.illum_rank, budget, by_error));
-    m.U_view = bv.U.leftCols(choose_rank(bv.singular_values, o.view_rank, budget, by_error));
+    set_hosvd(m, grams, o, budget);
     m.basis = mode_product(mode_product(D, m.U_illum.transpose(), kIllum), m.U_view.transpose(), kView);
   } else {
-    // Sequential truncation: first the mode whose ratio of dimension to rank is larger (it
-    // shrinks the tensor most), so the second Gram is computed on a smaller tensor.
-    const ModeBasis first_l = mode_basis_from_gram(grams.mode1);
-    const ModeBasis first_v = mode_basis_from_gram(grams.mode2);
-    m.illum_singular_values = first_l.singular_values;
-    m.view_singular_values = first_v.singular_values;
-    const Index rl = choose_rank(first_l.singular_values, o.illum_rank, budget, by_error);
-    const Index rv = choose_rank(first_v.singular_values, o.view_rank, budget, by_error);
-    const bool views_first = double(D.dim(kView)) / double(rv) >= double(D.dim(kIllum)) / double(rl);
-    if (views_first) {
-      m.U_view = first_v.U.leftCols(rv);
-      const Tensor Dv = mode_product(D, m.U_view.transpose(), kView);
-      const ModeBasis bl = mode_basis_from_gram(mode_gram(Dv, kIllum));
-      m.U_illum = bl.U.leftCols(by_error ? rank_for_energy(bl.singular_values, budget) : rl);
-      m.basis = mode_product(Dv, m.U_illum.transpose(), kIllum);
-    } else {
-      m.U_illum = first_l.U.leftCols(rl);
-      const Tensor Dl = mode_product(D, m.U_illum.transpose(), kIllum);
-      const ModeBasis bv = mode_basis_from_gram(mode_gram(Dl, kView));
-      m.U_view = bv.U.leftCols(by_error ? rank_for_energy(bv.singular_values, budget) : rv);
-      m.basis = mode_product(Dl, m.U_view.transpose(), kView);
-    }
+    const SequentialStart st = sequential_start(grams, o, D.dim(kIllum), D.dim(kView), budget);
+    const Tensor Dp = mode_product(D, st.U_first.transpose(), st.mode_a);
+    finish_sequential(m, st, gram_by_texel_rows(Dp, st.mode_b), o, budget);
+    m.basis = mode_product(Dp, (st.views ? m.U_illum : m.U_view).transpose(), st.mode_b);
   }
   auto error_of = [&](const Tensor& basis) { return error_from_energies(total, basis); };
   m.relative_error = error_of(m.basis);
@@ -189,45 +244,38 @@ TensorTextures decompose_streamed(TexelBlockSource& source, const DecompositionO
       if (s.progress) s.progress(pass, passes, name, first + n);
     }
   };
-  MatrixXd G1 = MatrixXd::Zero(L, L), G2 = MatrixXd::Zero(V, V);
-  each_block(1, "both Grams", [&](Index, const Tensor& block) {
-    const ModeGrams12 g = mode_grams_12(block);
-    G1 += g.mode1;
-    G2 += g.mode2;
-  });
-  if (s.sum) {
-    s.sum(G1);
-    s.sum(G2);
-  }
-  const double total = G1.trace();
   const bool by_error = o.target_error > 0;
   const bool texels = by_error ? o.truncate_texels : o.texel_rank > 0;
+  const WhichGrams which = first_pass_grams(o, L, V);
+  ModeGrams12 grams{MatrixXd::Zero(which.mode1 ? L : 0, which.mode1 ? L : 0),
+                    MatrixXd::Zero(which.mode2 ? V : 0, which.mode2 ? V : 0)};
+  const char* first_name = which.mode1 && which.mode2 ? "both Grams" : which.mode1 ? "illumination Gram" : "view Gram";
+  each_block(1, first_name, [&](Index, const Tensor& block) {
+    const ModeGrams12 g = mode_grams_12(block, 0, which);
+    grams.mode1 += g.mode1;
+    grams.mode2 += g.mode2;
+  });
+  if (s.sum) {
+    if (which.mode1) s.sum(grams.mode1);
+    if (which.mode2) s.sum(grams.mode2);
+  }
+  const double total = energy_from_grams(grams);
   const double budget = o.target_error * o.target_error * total / (texels ? 3 : 2);
-  const ModeBasis first_l = mode_basis_from_gram(G1), first_v = mode_basis_from_gram(G2);
   TensorTextures m;
-  m.illum_singular_values = first_l.singular_values;
-  m.view_singular_values = first_v.singular_values;
-  const Index rl = choose_rank(first_l.singular_values, o.illum_rank, budget, by_error);
-  const Index rv = choose_rank(first_v.singular_values, o.view_rank, budget, by_error);
-  // As decompose(): ST-HOSVD truncates first the mode that shrinks the tensor most.
-  const bool views_first = double(V) / double(rv) >= double(L) / double(rl);
+  bool views = false;
   if (o.method == Method::Hosvd) {
-    m.U_illum = first_l.U.leftCols(rl);
-    m.U_view = first_v.U.leftCols(rv);
+    set_hosvd(m, grams, o, budget);
   } else {
     // The first mode's matrix from pass 1, the other's from the Gram of the blocks projected onto it.
-    const size_t first = views_first ? kView : kIllum, second = views_first ? kIllum : kView;
-    const MatrixXf U_first = views_first ? MatrixXf(first_v.U.leftCols(rv)) : MatrixXf(first_l.U.leftCols(rl));
-    const Index n = views_first ? L : V;
+    const SequentialStart st = sequential_start(grams, o, L, V, budget);
+    const Index n = st.views ? L : V;
     MatrixXd G = MatrixXd::Zero(n, n);
-    each_block(2, views_first ? "illumination Gram" : "view Gram", [&](Index, const Tensor& block) {
-      G += mode_gram(mode_product(block, U_first.transpose(), first), second);
+    each_block(2, st.views ? "illumination Gram" : "view Gram", [&](Index, const Tensor& block) {
+      G += gram_by_texel_rows(mode_product(block, st.U_first.transpose(), st.mode_a), st.mode_b);
     });
     if (s.sum) s.sum(G);
-    const ModeBasis b = mode_basis_from_gram(G);
-    const MatrixXf U_second = b.U.leftCols(by_error ? rank_for_energy(b.singular_values, budget) : (views_first ? rl : rv));
-    m.U_view = views_first ? U_first : U_second;
-    m.U_illum = views_first ? U_second : U_first;
+    finish_sequential(m, st, G, o, budget);
+    views = st.views;
   }
   const Index kl = m.U_illum.cols(), kv = m.U_view.cols();
   const double basis_bytes = double(T) * double(kl) * double(kv) * sizeof(float);
@@ -238,7 +286,7 @@ TensorTextures decompose_streamed(TexelBlockSource& source, const DecompositionO
                 "or a larger --memory-limit)");
   m.basis = Tensor::uninitialized({T, kl, kv});
   // The projections in the order decompose() applies them (the same float rounding).
-  const bool illum_first = o.method == Method::Hosvd || !views_first;
+  const bool illum_first = o.method == Method::Hosvd || !views;
   each_block(passes, "projection", [&](Index first, const Tensor& block) {
     const Tensor b = illum_first
                          ? mode_product(mode_product(block, m.U_illum.transpose(), kIllum), m.U_view.transpose(), kView)

@@ -45,7 +45,9 @@ struct TensorTextures {
   Tensor basis;
   MatrixXf U_illum, U_view;     // L x R_illum, V x R_view, orthonormal columns
   MatrixXf U_texel;             // texels x R_texel, orthonormal columns; empty: not truncated
-  std::vector<double> illum_singular_values, view_singular_values;  // all, descending
+  // All, descending: the spectra the method truncated. HOSVD: both of D. ST-HOSVD and HOOI: the
+  // first mode's of D, the second's of D projected onto the first mode's matrix.
+  std::vector<double> illum_singular_values, view_singular_values;
   // Of T's texel unfolding (all R_illum R_view of them); empty when the texel mode is whole.
   std::vector<double> texel_singular_values;
   double relative_error = 0;    // ||D - T x U_illum x U_view|| / ||D||, from the energies
@@ -60,9 +62,9 @@ struct TensorTextures {
 TensorTextures decompose(const Tensor& D, const DecompositionOptions& options);
 
 // Out of core: the same decomposition (hosvd or sthosvd; HOOI is refused), reading D from a
-// source one block of texel rows at a time, never holding it: one pass for both Grams, for
-// sthosvd one for the second mode's Gram of the partly projected blocks, and one that projects
-// each block into its rows of T. The passes and their bytes: docs/model-performance.md.
+// source one block of texel rows at a time, never holding it: one pass for the Grams (the
+// first mode's only for a fixed-rank sthosvd), for sthosvd one for the second mode's Gram of
+// the partly projected blocks, and one that projects each block into its rows of T. The passes and their bytes: docs/model-performance.md.
 struct StreamingOptions {
   Index block_rows = 65536;  // texel rows per block: a block is block_rows x lights x views floats
   // The largest T allowed (texels x R_illum x R_view floats), in bytes, checked as soon as the

@@ -56,8 +56,10 @@ TEST_CASE("btfkit build and eval read a UBO2014 .btf file", "[cli][model][ubo_bt
   CHECK(j["lights"] == 5);
   CHECK(j["views"] == 4);
   CHECK(j["texels"] == 6 * 5 * 3);
-  // Rank 2 in both modes: kept whole at ranks 2, 2 (float rounding only), not at rank 1.
-  CHECK(j["relative_error"].get<double>() < 1e-5);
+  // Rank 2 in both modes: kept whole at ranks 2, 2 (float rounding only), not at rank 1 (below).
+  // The reported error is sqrt(||D||^2 - ||T||^2) / ||D|| from float-summed Grams: its floor is
+  // about sqrt(float epsilon) = 2.4e-4, not zero (the reconstruction itself is checked by eval).
+  CHECK(j["relative_error"].get<double>() < 1e-3);
   CHECK(j["singular_values"]["illum"][1].get<double>() > 1e-2 * j["singular_values"]["illum"][0].get<double>());
   // (Singular values come from the Gram matrices of float data: zero shows as about sqrt(1e-7).)
   CHECK(j["singular_values"]["illum"][2].get<double>() < 1e-3 * j["singular_values"]["illum"][0].get<double>());

@@ -96,6 +96,13 @@ TEST_CASE("both Gram matrices in one pass equal the double-precision textbook on
     double e = 0;
     for (Index k = 0; k < A.size(); ++k) e += double(A.data()[k]) * A.data()[k];
     CHECK(std::abs(g.mode1.trace() - e) <= 1e-6 * e);
+    // One of the two alone: the same sums, the other left empty.
+    const ModeGrams12 only1 = mode_grams_12(A, 0, {.mode1 = true, .mode2 = false});
+    const ModeGrams12 only2 = mode_grams_12(A, 0, {.mode1 = false, .mode2 = true});
+    CHECK(only1.mode1 == g.mode1);
+    CHECK(only1.mode2.size() == 0);
+    CHECK(only2.mode2 == g.mode2);
+    CHECK(only2.mode1.size() == 0);
   }
   CHECK_THROWS_WITH(mode_grams_12(random_tensor({4, 3}, 1)), Catch::Matchers::Contains("must have 3 modes"));
 }

@@ -71,6 +71,45 @@ TEST_CASE("ST-HOSVD: the error equals the discarded energy, and the energy error
   CHECK(brute_error(D, m) == Approx(m.relative_error).epsilon(1e-3));
 }
 
+TEST_CASE("ST-HOSVD reports the spectra it truncated: the first mode's of D, the second's of the projected tensor", "[model][tensortextures]") {
+  const Tensor D = low_rank(0.3);  // multilinear rank (., 2, 3) plus noise; 9 lights, 7 views
+  double total = 0;
+  for (float v : D.values()) total += double(v) * v;
+  const NModeSvd sd = hosvd_textbook(D);  // each mode from the SVD of an unfolding
+  for (bool by_error : {false, true}) {
+    DecompositionOptions o;
+    if (by_error) {
+      o.target_error = 0.2;  // drops lights and views: ranks 2 and 3 (lights first, 9/2 > 7/3)
+    } else {
+      o.illum_rank = 3;  // views first: 7/2 > 9/3
+      o.view_rank = 2;
+    }
+    const TensorTextures m = decompose(D, o);
+    const Index rl = m.U_illum.cols(), rv = m.U_view.cols();
+    INFO((by_error ? "ranks from a target error" : "fixed ranks") << ": " << rl << ", " << rv);
+    REQUIRE(rl == (by_error ? 2 : 3));
+    REQUIRE(rv == (by_error ? 3 : 2));
+    const bool views_first = !by_error;
+    const size_t first = views_first ? 2 : 1, second = views_first ? 1 : 2;
+    // The second mode's textbook spectrum: of D projected onto the first mode's leading vectors.
+    const Tensor Dp = mode_product(D, sd.modes[first].U.leftCols(views_first ? rv : rl).transpose(), first);
+    const NModeSvd sp = hosvd_textbook(Dp);
+    const auto& reported_first = views_first ? m.view_singular_values : m.illum_singular_values;
+    const auto& reported_second = views_first ? m.illum_singular_values : m.view_singular_values;
+    REQUIRE(reported_first.size() == size_t(D.dim(first)));
+    REQUIRE(reported_second.size() == size_t(D.dim(second)));
+    for (size_t k = 0; k < reported_first.size(); ++k)
+      CHECK(reported_first[k] == Approx(sd.modes[first].singular_values[k]).epsilon(1e-4));
+    for (size_t k = 0; k < reported_second.size(); ++k)
+      CHECK(reported_second[k] == Approx(sp.modes[second].singular_values[k]).epsilon(1e-4).margin(1e-5));
+    // So the squared error is the sum of what the reported spectra discard.
+    double dropped = 0;
+    for (size_t k = size_t(rv); k < m.view_singular_values.size(); ++k) dropped += std::pow(m.view_singular_values[k], 2);
+    for (size_t k = size_t(rl); k < m.illum_singular_values.size(); ++k) dropped += std::pow(m.illum_singular_values[k], 2);
+    CHECK(m.relative_error == Approx(std::sqrt(dropped / total)).epsilon(1e-4));
+  }
+}
+
 TEST_CASE("HOOI never increases the error and ends no worse than ST-HOSVD", "[model][tensortextures]") {
   const Tensor D = random_tensor({300, 8, 8}, 11);  // no low-rank structure: HOOI has work to do
   DecompositionOptions o;
