@@ -141,8 +141,8 @@ MatrixXd mode_gram(const Tensor& A, size_t mode, int threads) {
 
 ModeGrams12 mode_grams_12(const Tensor& A, int threads, WhichGrams which) {
   if (A.modes() != 3) throw Error("mode_grams_12: the tensor must have 3 modes");
-  const Index P = A.dim(0), L = which.mode1 ? A.dim(1) : 0, V = which.mode2 ? A.dim(2) : 0;
-  const Index stride1 = P * A.dim(1);  // between the mode-2 slices
+  const Index P = A.dim(0), L = A.dim(1), V = A.dim(2);
+  const Index n1 = which.mode1 ? L : 0, n2 = which.mode2 ? V : 0;  // the Grams' sizes (0: left out)
   // One loop over blocks of mode-0 rows (all of modes 1 and 2: rows x L x V floats), each feeding
   // both Grams: V rank updates of the mode-1 Gram (each a rows x L slice, leading dimension P) and
   // L of the mode-2 Gram (rows x V, leading dimension P L). Blocks that fit in cache (tried: 79,
@@ -150,21 +150,19 @@ ModeGrams12 mode_grams_12(const Tensor& A, int threads, WhichGrams which) {
   // second read from memory costs (docs/model-performance.md).
   const auto work = chunks(1, P, kGramChunk);
   const int workers = std::max(1, std::min(resolve_thread_count(threads), int(work.size())));
-  std::vector<MatrixXd> part1(size_t(workers), MatrixXd::Zero(L, L)), part2(size_t(workers), MatrixXd::Zero(V, V));
-  std::vector<std::vector<float>> scratch(size_t(workers), std::vector<float>(size_t(std::max(L, V) * std::max(L, V))));
+  std::vector<MatrixXd> part1(size_t(workers), MatrixXd::Zero(n1, n1)), part2(size_t(workers), MatrixXd::Zero(n2, n2));
+  std::vector<std::vector<float>> scratch(size_t(workers), std::vector<float>(size_t(std::max(n1, n2) * std::max(n1, n2))));
   parallel_for_workers(work.size(), workers, [&](size_t i, int w) {
     const Chunk& c = work[i];
     std::vector<float>& g = scratch[size_t(w)];
-    if (which.mode1)
-      for (Index v = 0; v < A.dim(2); ++v) {
-        gram_lower_tn(L, c.rows, A.data() + c.row + stride1 * v, P, g.data());
-        add_lower(g, L, part1[size_t(w)]);
-      }
-    if (which.mode2)
-      for (Index l = 0; l < A.dim(1); ++l) {
-        gram_lower_tn(V, c.rows, A.data() + c.row + P * l, stride1, g.data());
-        add_lower(g, V, part2[size_t(w)]);
-      }
+    for (Index v = 0; v < V && which.mode1; ++v) {
+      gram_lower_tn(L, c.rows, A.data() + c.row + P * L * v, P, g.data());
+      add_lower(g, L, part1[size_t(w)]);
+    }
+    for (Index l = 0; l < L && which.mode2; ++l) {
+      gram_lower_tn(V, c.rows, A.data() + c.row + P * l, P * L, g.data());
+      add_lower(g, V, part2[size_t(w)]);
+    }
   });
   return {symmetric_from_lower(sum(part1)), symmetric_from_lower(sum(part2))};
 }
