@@ -42,6 +42,7 @@ endif()
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenImageIO REQUIRED)
+find_package(OpenEXR 3 REQUIRED)  # OpenEXRCore: the fast EXR path (core/exr_decode)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(OpenSSL REQUIRED)
 find_package(ZLIB REQUIRED)
@@ -65,7 +66,7 @@ function(btfkit_module name)
   target_link_libraries(btfkit_${name} PUBLIC ${M_DEPS})
 endfunction()
 
-btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO nlohmann_json::nlohmann_json
+btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO OpenEXR::OpenEXRCore nlohmann_json::nlohmann_json
                         OpenSSL::Crypto ZLIB::ZLIB PkgConfig::LIBZIP Threads::Threads)
 # The V4L2 camera uses the kernel's ioctls directly (linux/videodev2.h); see docs/camera-v4l2.md.
 btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD Threads::Threads)

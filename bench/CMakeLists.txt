@@ -1,6 +1,8 @@
 find_package(benchmark REQUIRED)
 add_executable(bench_sim bench_sim.cpp)
 target_link_libraries(bench_sim PRIVATE btfkit_sim btfkit_core benchmark::benchmark)
+add_executable(bench_image bench_image.cpp)
+target_link_libraries(bench_image PRIVATE btfkit_core benchmark::benchmark)
 
 find_package(OpenCV REQUIRED COMPONENTS core calib3d)
 add_executable(rectify_accuracy rectify_accuracy.cpp)

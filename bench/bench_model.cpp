@@ -116,6 +116,23 @@ int main(int argc, char** argv) {
     std::printf("both Gram matrices in one pass (%s Gram kernel): %.2f s (%.1f GFLOP/s)\n", gram_kernel_name().c_str(), gs,
                 f / gs / 1e9);
   }
+  {
+    // The view Gram (the one a fixed-rank ST-HOSVD forms here) on each kernel this CPU runs, the
+    // slices and chunks of mode_grams_12, both threads; twice each, alternating.
+    const Index P = D.dim(0), chunk = 4096, chunks = (P + chunk - 1) / chunk;
+    const double f = double(T) * L * V * (V + 1);
+    for (int round = 0; round < 2; ++round)
+      for (const GramKernel kernel : gram_kernels_here()) {
+        std::vector<std::vector<float>> g(2, std::vector<float>(size_t(V * V)));
+        auto start = Clock::now();
+        parallel_for_workers(size_t(chunks), 2, [&](size_t c, int w) {
+          const Index row = Index(c) * chunk, rows = std::min(chunk, P - row);
+          for (Index l = 0; l < L; ++l) gram_lower_tn(kernel, V, rows, D.data() + row + P * l, P * L, g[size_t(w)].data());
+        });
+        const double gs = seconds(start);
+        std::printf("the view Gram on the %s kernel: %.2f s (%.1f GFLOP/s)\n", gram_kernel_name(kernel).c_str(), gs, f / gs / 1e9);
+      }
+  }
   DecompositionOptions o;
   o.method = parse_method(method);
   o.illum_rank = rl;

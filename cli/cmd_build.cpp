@@ -65,8 +65,9 @@ void print_view_directions(const rectify::ModelViewDirections& d) {
 // Grams summed and T gathered onto the first process (which alone returns all of T).
 model::TensorTextures decompose_out_of_core(model::TexelBlockSource& source, const model::DecompositionOptions& d,
                                             const model::MemoryPlan& memory, bool quiet, const Distribution& procs,
-                                            model::Index texels, int channels) {
+                                            model::Index texels, int channels, const fs::path& scratch) {
   model::StreamingOptions so;
+  so.scratch_dir = scratch;
   so.block_rows = memory.block_rows;
   so.max_basis_bytes = memory.model_share_bytes;
   std::unique_ptr<Progress> progress;
@@ -145,7 +146,7 @@ Command add_build_command(CLI::App& app) {
   sub->add_option("--memory-limit", o->memory_limit,
                   "Memory the build may use, e.g. 8G, 512M (default: 80% of this machine's memory); a build that "
                   "would not fit runs out of core");
-  sub->add_option("--scratch", o->scratch, "Out of core: the folder of the scratch file (default: the model's folder)");
+  sub->add_option("--scratch", o->scratch, "Out of core: the folder of the scratch files, the decoded images and their projection (default: the model's folder)");
   sub->add_flag("-q,--quiet", o->quiet, "No progress lines (out of core)");
   sub->add_flag("--json", o->json, "Machine-readable summary on stdout");
   return {sub, [o] {
@@ -259,7 +260,7 @@ Command add_build_command(CLI::App& app) {
             }
             model::Model m;
             m.tt = memory.out_of_core
-                       ? decompose_out_of_core(*streamed.source, d, memory, quiet, procs, rows.rows, rows.channels)
+                       ? decompose_out_of_core(*streamed.source, d, memory, quiet, procs, rows.rows, rows.channels, scratch)
                        : model::decompose(data.D, d);
             if (procs.rank != 0) return 0;  // the first process writes the model and reports
             m.width = data.width;

@@ -18,6 +18,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/exr_decode.hpp"
 #include "core/png_chunks.hpp"
 
 namespace btfkit {
@@ -404,10 +405,13 @@ Image decode_as(std::string_view bytes, const std::filesystem::path& name, const
   return read_opened(*in, name, options, png);
 }
 
-bool starts_like_png(const std::filesystem::path& path) {
+// The first 8 bytes of a file (fewer if it is shorter): enough to tell PNG and EXR.
+std::string file_head(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
-  char head[8] = {};
-  return in.read(head, 8) && read_png_colour_chunks(std::string_view(head, 8)).has_value();
+  std::string head(8, '\0');
+  in.read(head.data(), std::streamsize(head.size()));
+  head.resize(size_t(std::max<std::streamsize>(0, in.gcount())));
+  return head;
 }
 
 }  // namespace
@@ -417,7 +421,11 @@ Image load_image(const std::filesystem::path& path, const ImageLoadOptions& opti
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw FileError(path, "no such file");
   // A PNG is read once, checked whole (see checked_png_chunks), and decoded from memory.
-  if (starts_like_png(path)) return decode_as(read_file(path), path, "png", options);
+  const std::string head = file_head(path);
+  if (head.size() == 8 && read_png_colour_chunks(head).has_value()) return decode_as(read_file(path), path, "png", options);
+  if (looks_like_exr(head))
+    if (auto image = decode_exr(read_file(path), path, options.max_pixels ? options.max_pixels : max_image_pixels()))
+      return std::move(*image);
   const OIIO::ImageSpec config = read_config();
   auto in = OIIO::ImageInput::open(path.string(), &config);
   if (!in) throw FileError(path, one_line(OIIO::geterror(), "cannot open image"));
@@ -426,6 +434,8 @@ Image load_image(const std::filesystem::path& path, const ImageLoadOptions& opti
 
 Image decode_image(std::string_view bytes, const std::filesystem::path& name, const ImageLoadOptions& options) {
   configure_oiio_once();
+  if (auto image = decode_exr(bytes, name, options.max_pixels ? options.max_pixels : max_image_pixels()))
+    return std::move(*image);
   const std::string ext = name.extension().string();
   return decode_as(bytes, name, ext.empty() ? ext : ext.substr(1), options);
 }

@@ -1,7 +1,8 @@
 #pragma once
 // Images inside btfkit are float32 linear radiance, interleaved channels, row-major, row 0 at the
 // top. Bit depth and transfer curve (sRGB) exist only at the edges: load_image decodes into linear
-// float, save_image encodes. All file I/O goes through OpenImageIO.
+// float, save_image encodes. All file I/O goes through OpenImageIO, but for EXR files of the
+// common layouts, which OpenEXRCore reads (core/exr_decode).
 #include <cstdint>
 #include <filesystem>
 #include <optional>

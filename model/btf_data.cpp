@@ -8,9 +8,20 @@
 #include "core/image.hpp"
 #include "core/memory.hpp"
 #include "core/parallel.hpp"
+#include "core/read_ahead.hpp"
 
 namespace btfkit::model {
 Image load_btf_image(const BtfImage& im) { return im.decode ? im.decode() : load_image(im.texture, {im.transfer}); }
+
+namespace {
+// Files asked for this many images ahead of the one decoded (core/read_ahead).
+constexpr size_t kReadAheadImages = 16;
+void read_ahead(const BtfImage& im) {
+  if (im.decode) return;  // in memory already (a zip's member)
+  btfkit::read_ahead(im.texture);
+  if (!im.mask.empty()) btfkit::read_ahead(im.mask);
+}
+}  // namespace
 
 BtfData scan_btf_images(const std::vector<BtfImage>& images, int lights, int views, int threads,
                         const std::function<void(const BtfData&)>& start, const ImageSink& sink) {
@@ -27,8 +38,10 @@ BtfData scan_btf_images(const std::vector<BtfImage>& images, int lights, int vie
   b.present.assign(size_t(lights) * size_t(views), 0);
   start(b);
   std::mutex mutex;
+  for (size_t i = 1; i < std::min(images.size(), kReadAheadImages); ++i) read_ahead(images[i]);
   parallel_for(images.size(), threads, [&](size_t i) {
     const BtfImage& im = images[i];
+    if (i + kReadAheadImages < images.size()) read_ahead(images[i + kReadAheadImages]);
     if (im.light < 0 || im.light >= lights || im.view < 0 || im.view >= views)
       throw Error("BTF data: image (light " + std::to_string(im.light) + ", view " + std::to_string(im.view) +
                   ") is outside the " + std::to_string(lights) + " x " + std::to_string(views) + " grid");

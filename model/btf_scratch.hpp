@@ -7,13 +7,14 @@
 // without an image, read back as the texel's mean over its valid values, as assemble_btf fills
 // them.
 //
-// The file is created in `dir` and unlinked at once: it takes disk space while the object lives,
-// and none after it, even if the process is killed.
+// The file (model/float_scratch_file) is created in `dir` and unlinked at once.
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "model/btf_data.hpp"
+#include "model/float_scratch_file.hpp"
 #include "model/texel_block_source.hpp"
 
 namespace btfkit::model {
@@ -43,8 +44,8 @@ class BtfScratch : public TexelBlockSource {
  private:
   BtfData data_;
   Index texels_ = 0, block_rows_ = 0;
-  std::vector<float> mean_;  // per texel row, over its valid values
-  int fd_ = -1;
+  std::vector<float> mean_;  // per texel row, over its valid values; empty when there are no holes
+  std::unique_ptr<FloatScratchFile> file_;
 };
 
 }  // namespace btfkit::model

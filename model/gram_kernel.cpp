@@ -78,22 +78,44 @@ __attribute__((target("avx2,fma"))) void gram_avx2(Index n, Index k, const float
     }
 }
 
-bool avx2_fma() {
-  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return has;
-}
-
 }  // namespace
 
-void gram_lower_tn(Index n, Index k, const float* A, Index lda, float* C) {
-  if (avx2_fma())
-    gram_avx2(n, k, A, lda, C);
-  else
+std::vector<GramKernel> gram_kernels_here() {
+  std::vector<GramKernel> here{GramKernel::OpenBlas};
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) here.push_back(GramKernel::Avx2Fma);
+  return here;
+}
+
+GramKernel best_gram_kernel() {
+  static const GramKernel best = gram_kernels_here().back();
+  return best;
+}
+
+void gram_lower_tn(GramKernel kernel, Index n, Index k, const float* A, Index lda, float* C) {
+  switch (kernel) {
+    case GramKernel::Avx2Fma: gram_avx2(n, k, A, lda, C); return;
+    case GramKernel::OpenBlas: break;
+  }
+  if (k > 0)
     blas::syrk_lower_tn(n, k, A, lda, C);
+  else
+    for (Index j = 0; j < n; ++j) std::fill(C + j + n * j, C + n * (j + 1), 0.0f);
+}
+
+void gram_lower_tn(Index n, Index k, const float* A, Index lda, float* C) {
+  gram_lower_tn(best_gram_kernel(), n, k, A, lda, C);
+}
+
+std::string gram_kernel_name(GramKernel kernel) {
+  switch (kernel) {
+    case GramKernel::Avx2Fma: return "avx2-fma";
+    case GramKernel::OpenBlas: break;
+  }
+  return "openblas";
 }
 
 std::string gram_kernel_name() {
-  return avx2_fma() ? "avx2-fma" : "openblas";
+  return gram_kernel_name(best_gram_kernel());
 }
 
 }  // namespace btfkit::model

@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include <Eigen/Cholesky>
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "model/float_scratch_file.hpp"
 
 namespace btfkit::model {
 namespace {
@@ -263,15 +265,22 @@ TensorTextures decompose_streamed(TexelBlockSource& source, const DecompositionO
   const double budget = o.target_error * o.target_error * total / (texels ? 3 : 2);
   TensorTextures m;
   bool views = false;
+  std::unique_ptr<FloatScratchFile> projected;  // ST-HOSVD with a scratch folder: pass 2's projections
+  Index projected_cells = 0;
   if (o.method == Method::Hosvd) {
     set_hosvd(m, grams, o, budget);
   } else {
     // The first mode's matrix from pass 1, the other's from the Gram of the blocks projected onto it.
     const SequentialStart st = sequential_start(grams, o, L, V, budget);
     const Index n = st.views ? L : V;
+    projected_cells = st.U_first.cols() * n;
+    if (!s.scratch_dir.empty())
+      projected = std::make_unique<FloatScratchFile>(s.scratch_dir, T * projected_cells, "the build's projection scratch file");
     MatrixXd G = MatrixXd::Zero(n, n);
-    each_block(2, st.views ? "illumination Gram" : "view Gram", [&](Index, const Tensor& block) {
-      G += gram_by_texel_rows(mode_product(block, st.U_first.transpose(), st.mode_a), st.mode_b);
+    each_block(2, st.views ? "illumination Gram" : "view Gram", [&](Index first, const Tensor& block) {
+      const Tensor p = mode_product(block, st.U_first.transpose(), st.mode_a);
+      if (projected) projected->write(first * projected_cells, p.data(), p.size());
+      G += gram_by_texel_rows(p, st.mode_b);
     });
     if (s.sum) s.sum(G);
     finish_sequential(m, st, G, o, budget);
@@ -287,13 +296,30 @@ TensorTextures decompose_streamed(TexelBlockSource& source, const DecompositionO
   m.basis = Tensor::uninitialized({T, kl, kv});
   // The projections in the order decompose() applies them (the same float rounding).
   const bool illum_first = o.method == Method::Hosvd || !views;
-  each_block(passes, "projection", [&](Index first, const Tensor& block) {
-    const Tensor b = illum_first
-                         ? mode_product(mode_product(block, m.U_illum.transpose(), kIllum), m.U_view.transpose(), kView)
-                         : mode_product(mode_product(block, m.U_view.transpose(), kView), m.U_illum.transpose(), kIllum);
+  auto keep = [&](Index first, const Tensor& b) {
     const Index n = b.dim(0);
     for (Index c = 0; c < kl * kv; ++c) std::copy_n(b.data() + c * n, n, m.basis.data() + c * T + first);
-  });
+  };
+  if (projected) {  // pass 2's projections, read back: the second product only
+    const MatrixXf& U_second = views ? m.U_illum : m.U_view;
+    const size_t second = views ? kIllum : kView;
+    buffer = Tensor();  // the source's blocks are not read again
+    Tensor p;
+    for (Index first = 0; first < T; first += rows) {
+      const Index n = std::min(rows, T - first);
+      std::vector<Index> shape = views ? std::vector<Index>{n, L, kv} : std::vector<Index>{n, kl, V};
+      if (p.modes() == 0 || p.shape() != shape) p = Tensor::uninitialized(shape);
+      projected->read(first * projected_cells, p.data(), p.size());
+      keep(first, mode_product(p, U_second.transpose(), second));
+      if (s.progress) s.progress(passes, passes, "projection", first + n);
+    }
+    projected.reset();
+  } else {
+    each_block(passes, "projection", [&](Index first, const Tensor& block) {
+      keep(first, illum_first ? mode_product(mode_product(block, m.U_illum.transpose(), kIllum), m.U_view.transpose(), kView)
+                              : mode_product(mode_product(block, m.U_view.transpose(), kView), m.U_illum.transpose(), kIllum));
+    });
+  }
   if (s.gather && !s.gather(m.basis)) return m;  // another process has the whole T
   m.relative_error = error_from_energies(total, m.basis);
   if (texels) {

@@ -14,6 +14,7 @@
 // illumination and view matrices): U_texel spans the leading left singular vectors of T's texel
 // unfolding, found from its small (R_illum R_view)^2 column Gram, and the model keeps the core
 // Z = T x_texels U_texel^T instead of T (T ~ Z x_texels U_texel).
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -78,6 +79,10 @@ struct StreamingOptions {
   // then return their slab's T, without the error or a texel truncation. Empty: one process.
   std::function<void(MatrixXd&)> sum;
   std::function<bool(Tensor& basis)> gather;
+  // ST-HOSVD: a folder for a scratch file of D projected onto the first mode (pass 2 writes it,
+  // r/I of D, so pass 3 reads that instead of D and does the second product only: the same
+  // floats). Empty: pass 3 reads the source again.
+  std::filesystem::path scratch_dir;
 };
 TensorTextures decompose_streamed(TexelBlockSource& D, const DecompositionOptions& options,
                                   const StreamingOptions& streaming);

@@ -91,6 +91,10 @@ texture=$(find set -name '*.exr' | sort | head -1)
 oiiotool "$photo" --resize 64x48 -o small.png
 image_seed small.png 0 small.png
 image_seed "$texture" 2 texture.exr
+oiiotool small.png -d half --compression zip -o small-zip.exr     # the OpenEXRCore path (core/exr_decode)
+oiiotool small.png -d float --compression none -o small-raw.exr
+image_seed small-zip.exr 2 small-zip.exr
+image_seed small-raw.exr 2 small-raw.exr
 oiiotool small.png -d uint8 -o small.jpg
 oiiotool small.png -o small.tif
 oiiotool small.png -d float -o small.hdr

@@ -1,8 +1,9 @@
-// libFuzzer target: image decoding as btfkit does it (core/image.cpp through OpenImageIO, and
-// btfkit's own PNG colour-chunk reader). The first byte chooses the format the bytes are decoded
-// as; decode_image must return an image of the size it claims or throw btfkit::Error.
-// OpenImageIO and its codecs are Debian's builds, not instrumented: the fuzzer is guided by
-// btfkit's code only and finds crashes in theirs, not their silent reads (docs/fuzzing.md).
+// libFuzzer target: image decoding as btfkit does it (core/image.cpp through OpenImageIO, EXR
+// files first through OpenEXRCore (core/exr_decode), and btfkit's own PNG colour-chunk reader).
+// The first byte chooses the format the bytes are decoded as; decode_image must return an image
+// of the size it claims or throw btfkit::Error. OpenImageIO, OpenEXRCore and the codecs are
+// Debian's builds, not instrumented: the fuzzer is guided by btfkit's code only and finds
+// crashes in theirs, not their silent reads (docs/fuzzing.md).
 #include <array>
 #include <cstdint>
 #include <cstdio>

@@ -6,6 +6,7 @@
 
 #include "model/tensortextures.hpp"
 #include "support/random_tensor.hpp"
+#include "support/temp_dir.hpp"
 
 using namespace btfkit;
 using namespace btfkit::model;
@@ -91,6 +92,39 @@ TEST_CASE("out of core, block by block, the model is the in-memory one", "[model
       CHECK(reconstruction_gap(ooc, mem) < gap);
       // And it is a model of D: its error is the brute-force one.
       CHECK(relative_error(reconstruct(ooc), D) == Approx(ooc.relative_error).epsilon(1e-3));
+    }
+  }
+}
+
+TEST_CASE("out of core: pass 3 reading pass 2's projections from a scratch file builds the same floats", "[model][tensortextures][streamed]") {
+  const Tensor D = noisy_low_rank();
+  test::TempDir dir("projection-scratch");
+  for (const auto& [rl, rv] : {std::pair<Index, Index>{3, 2}, {2, 2}, {9, 7}}) {  // views first, lights first, all
+    for (const Index block_rows : {Index(8192), Index(1000)}) {
+      INFO("ranks " << rl << " x " << rv << ", blocks of " << block_rows << " rows");
+      DecompositionOptions o;
+      o.illum_rank = rl;
+      o.view_rank = rv;
+      TensorBlockSource source(D);
+      StreamingOptions s;
+      s.block_rows = block_rows;
+      const TensorTextures again = decompose_streamed(source, o, s);
+      s.scratch_dir = dir.path;
+      Index last_pass = 0, rows_in_last = 0;
+      s.progress = [&](int pass, int, const std::string&, Index done) {
+        last_pass = pass;
+        rows_in_last = done;
+      };
+      const TensorTextures kept = decompose_streamed(source, o, s);
+      CHECK(last_pass == 3);
+      CHECK(rows_in_last == D.dim(0));
+      REQUIRE(kept.basis.shape() == again.basis.shape());
+      CHECK(kept.basis.values() == again.basis.values());  // the same floats, not merely close
+      CHECK(kept.U_illum == again.U_illum);
+      CHECK(kept.U_view == again.U_view);
+      CHECK(kept.relative_error == again.relative_error);
+      CHECK(relative_error(reconstruct(kept), D) == Approx(kept.relative_error).epsilon(1e-3).margin(1e-3));  // full ranks: ~0 both
+      CHECK(std::filesystem::is_empty(dir.path));  // the scratch file was never visible, and is gone
     }
   }
 }
