@@ -99,7 +99,8 @@ struct ImageWriteOptions {
 // Throws btfkit::FileError naming the file on any failure (missing, corrupt, unsupported).
 Image load_image(const std::filesystem::path& path, const ImageLoadOptions& options = {});
 // The same from an encoded file held in memory (a zip entry, say); `name` picks the format by its
-// extension and names the image in errors. Throws btfkit::FileError.
+// extension (EXR bytes are known by their magic number first, as load_image knows PNG and EXR)
+// and names the image in errors. Throws btfkit::FileError.
 Image decode_image(std::string_view bytes, const std::filesystem::path& name, const ImageLoadOptions& options = {});
 // Writes the file in the format given by its extension. Not atomic: see core/atomic_file.hpp for
 // crash-safe writing. Values outside [0, 1] are clamped for integer formats.
