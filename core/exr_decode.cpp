@@ -37,7 +37,7 @@ void no_print(exr_const_context_t, exr_result_t, const char*) {}
 // Closes the context and frees the decoder on every path out.
 struct Reading {
   exr_context_t ctx = nullptr;
-  exr_decode_pipeline_t decoder = EXR_DECODE_PIPELINE_INITIALIZER;
+  exr_decode_pipeline_t decoder{};  // EXR_DECODE_PIPELINE_INITIALIZER is {0}, which clang warns of
   bool decoding = false;
   ~Reading() {
     if (decoding) exr_decoding_destroy(ctx, &decoder);
