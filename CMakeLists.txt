@@ -49,7 +49,7 @@ find_package(ZLIB REQUIRED)
 find_package(apriltag REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Ceres REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc calib3d videoio)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod>=1.6)
@@ -74,6 +74,9 @@ btfkit_module(model DEPS btfkit_core Eigen3::Eigen PkgConfig::OPENBLAS)
 btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres opencv_core opencv_imgproc)
 # OpenCV: the chessboard detector and calibrateCamera, the independent answer beside btfkit's.
 btfkit_module(calibration DEPS btfkit_rectify btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
+# Rendering a model onto geometry and the report page (which reads rectified sets); OpenCV only
+# for the video file.
+btfkit_module(render DEPS btfkit_model btfkit_rectify btfkit_core opencv_core opencv_videoio Threads::Threads)
 btfkit_module(sim DEPS btfkit_acquisition btfkit_core apriltag::apriltag apriltag::apriltag-utils)
 if(BTFKIT_SANITIZE STREQUAL "address")
   # The simulator's inner loops (per sample: the lens, the scene's rays, the height field, the
@@ -98,7 +101,7 @@ endif()
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/cli/distribution_single.cpp)
 add_library(btfkit_cli OBJECT ${cli_sources})
-target_link_libraries(btfkit_cli PUBLIC btfkit_calibration btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
+target_link_libraries(btfkit_cli PUBLIC btfkit_render btfkit_calibration btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
 # Every command includes CLI11 and most nlohmann/json, both header-only and slow to parse.
 target_precompile_headers(btfkit_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
 add_executable(btfkit cli/distribution_single.cpp)

@@ -6,6 +6,7 @@
 
 #include "core/json_io.hpp"
 #include "core/session.hpp"
+#include "core/xml_text.hpp"
 
 namespace btfkit::calibration {
 using nlohmann::json;
@@ -14,20 +15,6 @@ namespace {
 json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 json pose_json(const CameraPose& p) { return json(p); }
-
-std::string xml_escaped(const std::string& text) {
-  std::string out;
-  for (char ch : text) {
-    switch (ch) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += ch;
-    }
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -135,7 +122,7 @@ std::string residual_plot_svg(const CameraCalibration& c, double scale) {
     if (!p.used) continue;
     const int hue = (index++ * 137) % 360;  // neighbouring photos far apart on the colour wheel
     std::snprintf(buf, sizeof buf, "<g stroke=\"hsl(%d,70%%,40%%)\" stroke-width=\"%.1f\"><title>%s</title>\n", hue,
-                  std::max(1.0, w / 800.0), xml_escaped(p.name).c_str());
+                  std::max(1.0, w / 800.0), xml_escape(p.name).c_str());
     s += buf;
     for (size_t k = 0; k < p.pixels.size(); ++k) {
       const Eigen::Vector2d a = p.pixels[k], b = a + scale * p.residuals[k];

@@ -13,6 +13,7 @@
 #include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
 #include "cli/common_options.hpp"
+#include "cli/invocation.hpp"
 #include "cli/distribution.hpp"
 #include "cli/transfer_option.hpp"
 #include "cli/format.hpp"
@@ -274,7 +275,7 @@ Command add_build_command(CLI::App& app) {
                           {"units", data.units}, {"fill", o->fill.empty() ? "mean" : o->fill},
                           {"turntable", data.turntable}, {"repeated_images", data.repeated_images},
                           {"unrectified_images", data.unrectified_images}, {"out_of_core", memory.out_of_core},
-                          {"processes", procs.size}};
+                          {"processes", procs.size}, {"command", invocation()}};
             if (!std::isnan(o->turntable_angle)) m.metadata["turntable_angle_deg"] = o->turntable_angle;
             if (!data.light_positions_mm.empty()) {
               nlohmann::json positions = nlohmann::json::array();
@@ -296,7 +297,7 @@ Command add_build_command(CLI::App& app) {
             const std::uint64_t peak = peak_resident_bytes();
             const nlohmann::json memory_json = {{"out_of_core", memory.out_of_core}, {"limit_bytes", mi.memory_limit},
                                                 {"block_rows", memory.block_rows}, {"peak_rss_bytes", peak},
-                                                {"processes", procs.size}};
+                                                {"processes", procs.size}, {"command", invocation()}};
             nlohmann::json svs = {{"illum", t.illum_singular_values}, {"view", t.view_singular_values}};
             if (t.texels_truncated()) svs["texel"] = t.texel_singular_values;  // of T's texel unfolding
             if (o->json) {

@@ -24,6 +24,8 @@ Command add_hdr_command(CLI::App& app);
 Command add_build_command(CLI::App& app);
 Command add_synth_command(CLI::App& app);
 Command add_eval_command(CLI::App& app);
+Command add_render_command(CLI::App& app);
+Command add_report_command(CLI::App& app);
 Command add_capture_command(CLI::App& app);
 Command add_devices_command(CLI::App& app);
 Command add_dome_command(CLI::App& app);

@@ -6,10 +6,12 @@
 #include "cli/commands.hpp"
 #include "cli/common_options.hpp"
 #include "cli/distribution.hpp"
+#include "cli/invocation.hpp"
 
 int main(int argc, char** argv) {
   // btfkit-mpi: MPI is set up before anything else (one process for btfkit).
   const btfkit::cli::Distribution& processes = btfkit::cli::distribution();
+  btfkit::cli::set_invocation(argc, argv);
   // Over a file-size limit (ulimit -f) a write then fails with EFBIG, which becomes the one-line
   // error and removes its temporary file, instead of the default: killed, temporaries left.
   std::signal(SIGXFSZ, SIG_IGN);
@@ -27,6 +29,8 @@ int main(int argc, char** argv) {
                                            btfkit::cli::add_build_command(app),
                                            btfkit::cli::add_synth_command(app),
                                            btfkit::cli::add_eval_command(app),
+                                           btfkit::cli::add_render_command(app),
+                                           btfkit::cli::add_report_command(app),
                                            btfkit::cli::add_info_command(app)};
   if (argc < 2) {  // no subcommand: show what there is rather than a bare complaint
     std::fprintf(stderr, "%s", app.help().c_str());

@@ -78,6 +78,11 @@ DirectionInterpolator::DirectionInterpolator(std::vector<Vector3d> directions) :
   for (auto& d : directions_) d = checked_direction(d, "sampled direction", true);
   for (const auto& d : directions_) projected_.push_back(project_hemisphere(d));
   if (directions_.size() >= 3) triangles_ = delaunay(projected_);
+  for (const auto& t : triangles_) {
+    Eigen::Matrix3d M;
+    M << directions_[size_t(t[0])], directions_[size_t(t[1])], directions_[size_t(t[2])];
+    lu_.emplace_back(M);
+  }
   // Boundary: edges that belong to exactly one triangle.
   std::map<std::pair<int, int>, int> count;
   for (const auto& t : triangles_)
@@ -101,10 +106,9 @@ DirectionInterpolator::Weights DirectionInterpolator::weights(const Vector3d& di
   // The triangle whose three directions span a cone containing v: its homogeneous coordinates
   // are all non-negative. (The flat triangles of the projection tile the same region with
   // slightly different edges, so the 3-D test decides.)
-  for (const auto& t : triangles_) {
-    Eigen::Matrix3d M;
-    M << directions_[size_t(t[0])], directions_[size_t(t[1])], directions_[size_t(t[2])];
-    Vector3d h = M.partialPivLu().solve(v);
+  for (size_t k = 0; k < triangles_.size(); ++k) {
+    const auto& t = triangles_[k];
+    Vector3d h = lu_[k].solve(v);
     if (h.minCoeff() < -1e-12 || h.sum() <= 0) continue;
     h = h.cwiseMax(0.0) / h.cwiseMax(0.0).sum();
     w.index = t;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 namespace btfkit::model {
 
@@ -36,6 +37,9 @@ class DirectionInterpolator {
   std::vector<Eigen::Vector3d> directions_;
   std::vector<Eigen::Vector2d> projected_;
   std::vector<std::array<int, 3>> triangles_;
+  // Per triangle, the LU factors of its directions as columns, made once: a renderer asks for
+  // weights at every pixel.
+  std::vector<Eigen::PartialPivLU<Eigen::Matrix3d>> lu_;
   std::vector<std::array<int, 2>> boundary_;  // hull edges
 };
 

@@ -4,7 +4,8 @@
 #       build-sanitize/: every test suite, and the libFuzzer targets (tests/fuzz/), each for
 #       BTFKIT_FUZZ_SECONDS (default 20) from its seed corpus.
 #   scripts/sanitize.sh thread [ctest args]     ThreadSanitizer, in build-tsan/: the suites whose
-#       code runs threads of its own (capture session, rectify batch, parallel_for).
+#       code runs threads of its own (capture session, rectify batch, parallel_for, the
+#       renderer's frames).
 # BTFKIT_SANITIZE_TARGETS builds only those targets (then pass the matching -R). Arguments go to
 # ctest (e.g. -R core:). Any report fails the test that met it.
 set -euo pipefail
@@ -14,8 +15,8 @@ mode=address
 if [[ "${1:-}" == address || "${1:-}" == thread ]]; then mode=$1; shift; fi
 "$root/scripts/install-deps.sh"
 if [[ $mode == thread ]]; then
-  BTFKIT_SANITIZE_TARGETS=${BTFKIT_SANITIZE_TARGETS:-test_core test_acquisition test_rectify}
-  set -- -R "^(acquisition:|core:parallel|rectify:(batch|cameras that differ))" "$@"
+  BTFKIT_SANITIZE_TARGETS=${BTFKIT_SANITIZE_TARGETS:-test_core test_acquisition test_rectify test_render}
+  set -- -R "^(acquisition:|core:parallel|rectify:(batch|cameras that differ)|render:(a plane seen head-on|a mesh of two))" "$@"
 fi
 # shellcheck disable=SC2086  # a list of target names
 sanitizer_build "$mode" ${BTFKIT_SANITIZE_TARGETS:-}

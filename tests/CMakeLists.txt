@@ -30,6 +30,7 @@ btfkit_test_suite(sim DEPS btfkit_sim btfkit_core)
 btfkit_test_suite(model DEPS btfkit_model btfkit_sim btfkit_core)
 btfkit_test_suite(rectify DEPS btfkit_rectify btfkit_sim btfkit_core)
 btfkit_test_suite(calibration DEPS btfkit_calibration btfkit_sim btfkit_core)
+btfkit_test_suite(render DEPS btfkit_render btfkit_model btfkit_sim btfkit_core)
 btfkit_test_suite(acquisition DEPS btfkit_acquisition btfkit_core)
 # Opt-in tests against real devices (hidden from the discovery above, tag [.device]): each exits
 # with 77 when its environment variable is unset, which CTest shows as a skip
@@ -41,6 +42,12 @@ foreach(device_test IN ITEMS
   set_tests_properties("acquisition: ${device_test}" PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
 btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_core nlohmann_json::nlohmann_json)
+# Opt-in: the demo's report page in Chromium (tests/cli/test_report.cpp), a skip unless
+# BTFKIT_REPORT_PAGE names it.
+add_test(NAME "cli: the demo's report page loads in Chromium (set BTFKIT_REPORT_PAGE to run)"
+         COMMAND test_cli "the demo's report page loads in Chromium (set BTFKIT_REPORT_PAGE to run)")
+set_tests_properties("cli: the demo's report page loads in Chromium (set BTFKIT_REPORT_PAGE to run)"
+                     PROPERTIES SKIP_RETURN_CODE 77)
 # The MPI build (tests/cli/test_mpi.cpp) runs where btfkit-mpi is built; elsewhere a test says why
 # it did not run (CTest shows it as skipped).
 if(TARGET btfkit-mpi)

@@ -29,7 +29,7 @@ const char* kSmall = "--views 2 --lights 2 --width 200 --height 150 --supersampl
 TEST_CASE("every command has --help", "[cli]") {
   btfkit::test::TempDir dir("cli-help");
   for (const char* cmd : {"", "sim", "capture", "devices", "dome", "dome test", "dome off", "calibrate", "detect",
-                          "calibrate camera", "hdr", "rectify", "build", "synth", "eval", "info"}) {
+                          "calibrate camera", "hdr", "rectify", "build", "synth", "eval", "render", "report", "info"}) {
     const Result r = run(std::string(cmd) + " --help", dir.path);
     INFO(cmd);
     CHECK(r.code == 0);
