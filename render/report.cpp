@@ -127,8 +127,12 @@ std::string summary_words(const ReportInputs& in, const model::Evaluation& e) {
   h += "). It keeps <b>" + std::to_string(m.tt.U_illum.cols()) + " illumination and " + std::to_string(m.tt.U_view.cols()) +
        " view components</b>, " + fmt("%.1f", 100.0 * double(m.tt.storage_floats()) / data_floats) +
        "% of the data's size. ";
+  // What a value of 1 is, in the data's units (BtfData::units; PSNR's peak: model/evaluate).
+  const std::string scale = e.units == "reflectance"    ? "values are reflectance, 1 is a white diffuser"
+                            : e.units == "value_per_us" ? "values are radiance per microsecond; PSNR is against the largest"
+                                                        : "1 is the camera's full scale";
   h += "It reproduces the measured images with an RMS error of <b>" + fmt("%.4g", e.tensortextures.rmse) + "</b> (" +
-       fmt("%.1f", e.tensortextures.psnr_db) + " dB PSNR; 1 is a white diffuser's value, higher PSNR is better); PCA with the " +
+       fmt("%.1f", e.tensortextures.psnr_db) + " dB PSNR; " + scale + "; a higher PSNR is better); PCA with the " +
        "same storage reaches " + fmt("%.4g", e.pca.rmse) + " (" + fmt("%.1f", e.pca.psnr_db) + " dB). ";
   if (!e.held_out_lights.slices.empty())
     h += "Leaving one light out at a time and predicting it from the others gives " + fmt("%.4g", e.held_out_lights.rmse) +

@@ -154,7 +154,7 @@ TEST_CASE("btfkit report: every file the page names exists, and Chromium shows i
   const std::string html = slurp(page);
   // The sections a newcomer reads, and the renderings' animation.
   for (const char* s : {"Captured frames", "Rectified textures", "Rectification quality", "The model", "Predictions",
-                        "Renderings", "made by <code>btfkit eval", "class=\"flip\"", "orbit.avi"})
+                        "Renderings", "made by <code>btfkit eval", "class=\"flip\"", "orbit.avi", "1 is the camera's full scale"})
     CHECK_THAT(html, Contains(s));
   // The page's numbers are btfkit eval's.
   const Result e = run("eval " + (d / "model.btfm").string() + " " + (d / "rectified").string() + " --holdout 1 --json", d);
