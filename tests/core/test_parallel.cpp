@@ -26,13 +26,17 @@ TEST_CASE("parallel_for runs every item exactly once", "[core][parallel]") {
 
 TEST_CASE("parallel_for rethrows the first failure and stops handing out work", "[core][parallel]") {
   std::atomic<int> ran{0};
+  // Every other item takes a while (the whole loop would take seconds), so the other worker
+  // cannot run through all of them in the moment between the throw and the loop seeing it:
+  // trivial items could, and did once under ASan.
   CHECK_THROWS_WITH(parallel_for(100000, 2,
                                  [&](size_t i) {
                                    ++ran;
                                    if (i == 10) throw std::runtime_error("item 10 failed");
+                                   std::this_thread::sleep_for(std::chrono::microseconds(20));
                                  }),
                     "item 10 failed");
-  CHECK(ran < 100000);
+  CHECK(ran < 10000);  // a loop that did not stop would run all 100000
 }
 
 namespace {
