@@ -391,6 +391,10 @@ OIIO::ImageSpec read_config() {
 // Decodes `bytes` with the reader for `format` (an extension without its dot).
 Image decode_as(std::string_view bytes, const std::filesystem::path& name, const std::string& format,
                 const ImageLoadOptions& options) {
+  // A PNG's chunks are checked before libpng sees them: it would allocate what a chunk's length
+  // claims (1.7 GB for a 10 KB file, found by the fuzzer) before finding the file too short.
+  std::optional<PngColourChunks> png;
+  if (read_png_colour_chunks(bytes.substr(0, 8)).has_value()) png = checked_png_chunks(bytes, name);
   OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
   const OIIO::ImageSpec config = read_config();
   // The reader reads through the proxy only. (OIIO 2.4's open(name, config, proxy) still looks
@@ -400,8 +404,7 @@ Image decode_as(std::string_view bytes, const std::filesystem::path& name, const
   OIIO::ImageSpec spec;
   if (!in->set_ioproxy(&reader) || !in->open(name.string(), spec, config))
     throw FileError(name, one_line(in->geterror(), "cannot decode image"));
-  std::optional<PngColourChunks> png;
-  if (std::string_view(in->format_name()) == "png") png = checked_png_chunks(bytes, name);
+  if (std::string_view(in->format_name()) != "png") png.reset();
   return read_opened(*in, name, options, png);
 }
 

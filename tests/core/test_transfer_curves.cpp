@@ -141,6 +141,11 @@ TEST_CASE("PNG colour chunks: hostile input is refused or read no further", "[im
   bad_crc[png.size() - 13] = char(bad_crc[png.size() - 13] ^ 1);  // the IDAT chunk's CRC, just before IEND
   CHECK_THROWS_WITH(check_png_chunks(bad_crc), Contains("damaged: its IDAT chunk at byte") && Contains("fails its CRC check"));
   CHECK_THROWS_WITH(decode_image(bad_crc, "z/a.png"), StartsWith("z/a.png: damaged: its IDAT chunk"));
+  // A chunk claiming more than the file holds is refused before libpng sees it: libpng would
+  // first allocate what it claims (1.7 GB for a 10 KB file, found by the fuzzer).
+  const std::string claims = with_chunk(png, be32(0x69696969u) + "tEXt");
+  CHECK_THROWS_WITH(decode_image(claims, "z/claims.png"),
+                    StartsWith("z/claims.png: truncated: the file ends inside its tEXt chunk at byte 33"));
   // gAMA of 0 is no gamma.
   CHECK_FALSE(read_png_colour_chunks(with_chunk(strip_png_colour_chunks(png), chunk("gAMA", be32(0))))->gamma);
 }
