@@ -148,10 +148,12 @@ std::string renderings(const Context& c, const ReportInputs& in) {
     }
     if (pngs.empty()) throw FileError(dir, "a rendering without PNG frames (render it with --format png or both)");
     const std::string geometry = j.value("geometry", std::string("?"));
-    char line[200];
-    std::snprintf(line, sizeof line, "%s, %ldx%ld pixels, %ld frame%s (%s turning), %.1f frames per second", geometry.c_str(),
-                  long(j.value("width", 0)), long(j.value("height", 0)), frames, frames == 1 ? "" : "s",
-                  j.value("orbit", std::string("none")).c_str(), j.value("frames_per_second", 0.0));
+    const std::string orbit = j.value("orbit", std::string("none"));
+    const std::string turning = frames > 1 && orbit != "none" ? " (" + orbit + " turning)" : "";
+    char line[240];
+    std::snprintf(line, sizeof line, "%s, %ldx%ld pixels, %ld frame%s%s, %.1f frames per second", geometry.c_str(),
+                  long(j.value("width", 0)), long(j.value("height", 0)), frames, frames == 1 ? "" : "s", turning.c_str(),
+                  j.value("frames_per_second", 0.0));
     h += "<figure class=\"render\"><img src=\"" + pngs.front() + "\" alt=\"" + html(name) + "\"";
     if (pngs.size() > 1) {
       std::string list;
