@@ -129,10 +129,9 @@ Command add_render_command(CLI::App& app) {
             const model::TexelSynthesizer synth(m);
             std::filesystem::create_directories(o->out);
             // Frames of an earlier rendering here would mix with these ones.
-            for (const auto& e : std::filesystem::directory_iterator(o->out)) {
-              const std::string name = e.path().filename().string();
-              if (std::regex_match(name, std::regex(R"(frame_\d{4,}\.(exr|png))"))) std::filesystem::remove(e.path());
-            }
+            const std::regex frame_file(R"(frame_\d{4,}\.(exr|png))");
+            for (const auto& e : std::filesystem::directory_iterator(o->out))
+              if (std::regex_match(e.path().filename().string(), frame_file)) std::filesystem::remove(e.path());
             std::unique_ptr<render::VideoFile> video;
             if (!o->video.empty()) video = std::make_unique<render::VideoFile>(o->video, ro.width, ro.height, o->fps);
             nlohmann::json frames = nlohmann::json::array();

@@ -112,8 +112,7 @@ std::string comparisons(const Context& c, const ReportInputs& in, const model::E
       const model::Index l = slices[size_t(k)].index;
       if (!data.present[size_t(l + data.D.dim(1) * view)]) continue;
       const model::Model part = model::held_out_model(m, data.D, 1, l);
-      std::vector<Eigen::Vector3d> others = part.light_dirs;
-      const model::Index nl_part = model::nearest_direction(others, m.light_dirs[size_t(l)]);
+      const model::Index nl_part = model::nearest_direction(part.light_dirs, m.light_dirs[size_t(l)]);
       const model::Index nl = nl_part < l ? nl_part : nl_part + 1;  // back to the data's light index
       rows.push_back({"held out: light " + std::to_string(l) + " (" + angles(m.light_dirs[size_t(l)]) + "), view " +
                           std::to_string(view),

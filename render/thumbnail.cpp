@@ -13,7 +13,6 @@ Image thumbnail(const Image& img, int max_side) {
   const double scale = std::min(1.0, double(max_side) / std::max(img.width, img.height));
   const int w = std::max(1, int(std::lround(img.width * scale))), h = std::max(1, int(std::lround(img.height * scale)));
   Image out(w, h, img.channels);
-  std::vector<double> row(size_t(w) * size_t(img.channels));
   std::vector<double> weight(size_t(w) * size_t(h), 0.0);
   std::vector<double> sum(size_t(w) * size_t(h) * size_t(img.channels), 0.0);
   // Each source pixel goes to the output pixel its centre falls in: every pixel counts once.
