@@ -66,13 +66,17 @@ function(btfkit_module name)
   target_link_libraries(btfkit_${name} PUBLIC ${M_DEPS})
 endfunction()
 
+# apriltag: the table of tag families (core/tag_families) that rectify/ detects and sim/ draws.
 btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO OpenEXR::OpenEXRCore nlohmann_json::nlohmann_json
-                        OpenSSL::Crypto ZLIB::ZLIB PkgConfig::LIBZIP Threads::Threads)
+                        OpenSSL::Crypto ZLIB::ZLIB PkgConfig::LIBZIP apriltag::apriltag Threads::Threads)
 # The V4L2 camera uses the kernel's ioctls directly (linux/videodev2.h); see docs/camera-v4l2.md.
 btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD Threads::Threads)
 btfkit_module(model DEPS btfkit_core Eigen3::Eigen PkgConfig::OPENBLAS)
 btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres opencv_core opencv_imgproc)
 # OpenCV: the chessboard detector and calibrateCamera, the independent answer beside btfkit's.
+# What a model is built from: rectified sets (rectify/), Bonn folders, zips and UBO2014 .btf files
+# (core/), as the model's data tensor (model/). Its own module: model/ may not depend on rectify/.
+btfkit_module(input DEPS btfkit_model btfkit_rectify btfkit_core)
 btfkit_module(calibration DEPS btfkit_rectify btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
 # Rendering a model onto geometry and the report page (which reads rectified sets); OpenCV only
 # for the video file.
@@ -101,7 +105,7 @@ endif()
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/cli/distribution_single.cpp)
 add_library(btfkit_cli OBJECT ${cli_sources})
-target_link_libraries(btfkit_cli PUBLIC btfkit_render btfkit_calibration btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
+target_link_libraries(btfkit_cli PUBLIC btfkit_render btfkit_calibration btfkit_input btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
 # Every command includes CLI11 and most nlohmann/json, both header-only and slow to parse.
 target_precompile_headers(btfkit_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
 add_executable(btfkit cli/distribution_single.cpp)

@@ -25,9 +25,11 @@ class CameraError : public Error {
 
 struct Frame {
   Image image;                   // linear float, channels as the camera delivers (1 or 3)
-  std::int64_t t_monotonic_ns = 0;  // start of exposure (the buffer timestamp), CLOCK_MONOTONIC
+  // Start of exposure, CLOCK_MONOTONIC: the buffer timestamp, or for one stamped at the end of
+  // the frame a conservative (never later) estimate (docs/camera-v4l2.md, "Fresh frames").
+  std::int64_t t_monotonic_ns = 0;
   std::uint32_t sequence = 0;    // the driver's frame counter
-  double exposure_us = 0;        // as applied
+  double exposure_us = 0;        // the exposure the frame was taken with
   double gain = 1;
 };
 

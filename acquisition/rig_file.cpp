@@ -16,6 +16,14 @@ using nlohmann::json;
 
 namespace {
 
+// "led<i>", the label of an LED the rig file does not name (appended, not concatenated: GCC 12
+// warns falsely (-Wrestrict) on "led" + std::to_string(i) at -O3).
+std::string default_led_label(size_t i) {
+  std::string label = "led";
+  label += std::to_string(i);
+  return label;
+}
+
 fs::path beside(const fs::path& rig, const std::string& file) {
   const fs::path p(file);
   return p.is_absolute() ? p : rig.parent_path() / p;
@@ -50,29 +58,51 @@ RigDome read_dome(const json& j, const fs::path& rig) {
     throw Error("dome: give one of leds_mm, lp_file and lights_file");
   RigDome d;
   d.gpio = json_field_or<json>(j, "gpio", json::object(), "dome");
+  // GpioDome can drive a camera trigger and read a strobe, but the capture uses neither (it
+  // free-runs the camera and gates on buffer timestamps): a rig file configuring them would
+  // promise hardware synchronisation that does not happen (docs/dome-gpio.md).
+  if (d.gpio.is_object()) {
+    if (d.gpio.contains("trigger"))
+      throw Error("dome.gpio.trigger: camera trigger lines are not supported by btfkit capture, which free-runs the "
+                  "camera and never pulses a trigger; remove the key");
+    if (d.gpio.contains("strobe"))
+      throw Error("dome.gpio.strobe: camera strobe lines are not supported by btfkit capture, which takes fresh "
+                  "frames by their buffer timestamps and never waits for a strobe; remove the key");
+  }
   if (j.contains("lights_file")) {
     d.leds_mm = read_lights_file(beside(rig, json_field<std::string>(j, "lights_file", "dome")),
                                  json_field_or<double>(j, "radius_mm", 0.0, "dome"));
   } else if (j.contains("lp_file")) {
-    d.leds_mm = read_lp_file(beside(rig, json_field<std::string>(j, "lp_file", "dome")), json_field<double>(j, "radius_mm", "dome"));
+    for (auto& light : read_lp_lights(beside(rig, json_field<std::string>(j, "lp_file", "dome")),
+                                      json_field<double>(j, "radius_mm", "dome"))) {
+      d.leds_mm.push_back(light.position_mm);
+      d.led_labels.push_back(std::move(light.name));
+    }
   } else {
     for (const auto& p : json_field<std::vector<std::array<double, 3>>>(j, "leds_mm", "dome")) d.leds_mm.emplace_back(p[0], p[1], p[2]);
   }
   if (d.leds_mm.empty()) throw Error("dome: no LEDs (give leds_mm or lp_file)");
   for (const auto& p : d.leds_mm)
     if (!(p.z() > 0)) throw Error("dome: every LED must be above the sample plane (z > 0 mm)");
+  for (size_t i = d.led_labels.size(); i < d.leds_mm.size(); ++i) d.led_labels.push_back(default_led_label(i));
   return d;
 }
 
 }  // namespace
 
 std::vector<Eigen::Vector3d> read_lp_file(const fs::path& path, double radius_mm) {
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& light : read_lp_lights(path, radius_mm)) out.push_back(light.position_mm);
+  return out;
+}
+
+std::vector<LpLight> read_lp_lights(const fs::path& path, double radius_mm) {
   if (!(radius_mm > 0)) throw FileError(path, "the dome radius (radius_mm) must be positive");
   std::ifstream in(path);
   if (!in) throw FileError(path, "cannot open the light-position file");
   std::string line;
   long count = -1, line_no = 0;
-  std::vector<Eigen::Vector3d> out;
+  std::vector<LpLight> out;
   while (std::getline(in, line)) {
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
@@ -87,7 +117,7 @@ std::vector<Eigen::Vector3d> read_lp_file(const fs::path& path, double radius_mm
     const Eigen::Vector3d d(x, y, z);
     if (std::abs(d.norm() - 1) > 1e-3 || !(z > 0))
       throw FileError(path, "the direction is not a unit vector above the plane", line_no);
-    out.push_back(radius_mm * d.normalized());
+    out.push_back({name, radius_mm * d.normalized()});
   }
   if (count < 0) throw FileError(path, "empty light-position file");
   if (long(out.size()) != count)
@@ -191,7 +221,8 @@ SessionHeader real_rig_header(const RigFile& rig) {
   h.rig_name = rig.name;
   for (const auto& c : rig.cameras) h.cameras.push_back({c.id, c.model, c.bit_depth, Transfer::Linear, c.channels});
   for (size_t i = 0; i < rig.dome->leds_mm.size(); ++i)
-    h.lights.push_back({int(i), "led" + std::to_string(i), rig.dome->leds_mm[i]});
+    h.lights.push_back({int(i), i < rig.dome->led_labels.size() ? rig.dome->led_labels[i] : default_led_label(i),
+                        rig.dome->leds_mm[i]});
   for (double deg : rig.plan.turntable_deg)
     for (const auto& c : rig.cameras) {
       SessionView v;

@@ -31,6 +31,8 @@ struct RigCamera {
 struct RigDome {
   nlohmann::json gpio = nlohmann::json::object();  // the GPIO dome's options (docs/dome-gpio.md)
   std::vector<Eigen::Vector3d> leds_mm;  // rig frame, one per LED in the dome's LED order
+  // One per LED, the session's light labels: the names of an lp_file, else "led<i>".
+  std::vector<std::string> led_labels;
 };
 
 struct RigTurntable {
@@ -57,8 +59,15 @@ struct RigFile {
 // Throws FileError naming the rig file (and the field) on any problem.
 RigFile read_rig_file(const std::filesystem::path& path);
 
-// LED positions from a relight light-position file (.lp): a count, then "name x y z" lines of
-// unit directions (rig frame); positions are the directions times `radius_mm`.
+// A relight light-position file (.lp): a count, then "name x y z" lines of unit directions (rig
+// frame); positions are the directions times `radius_mm`. The name is the LED's (often the
+// image file it lit), kept as the session's light label.
+struct LpLight {
+  std::string name;
+  Eigen::Vector3d position_mm;
+};
+std::vector<LpLight> read_lp_lights(const std::filesystem::path& path, double radius_mm);
+// The positions only.
 std::vector<Eigen::Vector3d> read_lp_file(const std::filesystem::path& path, double radius_mm);
 
 // LED positions from a lights.json of `btfkit calibrate lights` (docs/formats.md), in LED order:

@@ -20,8 +20,8 @@ namespace btfkit::acquisition {
 void from_json(const nlohmann::json& j, V4l2CameraOptions& o) {
   const std::string ctx = "v4l2";
   check_known_fields(j, {"id", "device", "match_card", "match_bus_info", "match_serial", "width", "height", "pixel_format",
-                         "frame_interval_s", "buffer_count", "timeout_s", "skip_frames", "exposure_us", "gain",
-                         "gain_control_at_unity", "transfer"}, ctx);
+                         "frame_interval_s", "buffer_count", "timeout_s", "skip_frames", "control_latency_frames",
+                         "exposure_us", "gain", "gain_control_at_unity", "transfer"}, ctx);
   o.id = json_field_or<std::string>(j, "id", o.id, ctx);
   o.device = json_field_or<std::string>(j, "device", o.device, ctx);
   o.match_card = json_field_or<std::string>(j, "match_card", o.match_card, ctx);
@@ -34,6 +34,7 @@ void from_json(const nlohmann::json& j, V4l2CameraOptions& o) {
   o.buffer_count = json_field_or<unsigned>(j, "buffer_count", o.buffer_count, ctx);
   o.timeout_s = json_field_or<double>(j, "timeout_s", o.timeout_s, ctx);
   o.skip_frames = json_field_or<int>(j, "skip_frames", o.skip_frames, ctx);
+  o.control_latency_frames = json_field_or<int>(j, "control_latency_frames", o.control_latency_frames, ctx);
   if (j.contains("exposure_us")) o.exposure_us = json_field<double>(j, "exposure_us", ctx);
   if (j.contains("gain")) o.gain = json_field<double>(j, "gain", ctx);
   o.gain_control_at_unity = json_field_or<double>(j, "gain_control_at_unity", o.gain_control_at_unity, ctx);
@@ -310,7 +311,10 @@ V4l2Camera::V4l2Camera(const V4l2CameraOptions& options, V4l2Syscalls& sys)
   if (options.buffer_count < 2) fail("buffer_count must be at least 2, got " + std::to_string(options.buffer_count));
   if (options.skip_frames < 0) fail("skip_frames must be >= 0, got " + std::to_string(options.skip_frames));
   if (!(options.timeout_s > 0)) fail("timeout_s must be > 0");
+  if (options.control_latency_frames < 0 || options.control_latency_frames > 100)
+    fail("control_latency_frames must be in 0..100, got " + std::to_string(options.control_latency_frames));
   skip_frames_ = options.skip_frames;
+  control_latency_frames_ = options.control_latency_frames;
   timeout_s_ = options.timeout_s;
   conversion_.transfer = options.transfer;
   check_capabilities(options.scan);
@@ -469,6 +473,7 @@ void V4l2Camera::configure_controls(const V4l2CameraOptions& options) {
     exposure_max_ = exposure->maximum;
     exposure_step_ = std::max(1, exposure->step);
     exposure_us_ = 100.0 * double(read(exposure_control_, exposure->default_value));
+    exposure_bound_us_ = exposure_us_;
   }
   auto gain = writable_control(sys_, fd_.get(), V4L2_CID_ANALOGUE_GAIN);
   if (gain) gain_control_ = V4L2_CID_ANALOGUE_GAIN;
@@ -528,8 +533,15 @@ void V4l2Camera::set_exposure_us(double exposure_us) {
   if (const int err = xioctl(VIDIOC_S_CTRL, &control))
     fail_errno(err == EACCES ? "VIDIOC_S_CTRL V4L2_CID_EXPOSURE_ABSOLUTE (inactive: auto exposure still on?)"
                              : "VIDIOC_S_CTRL V4L2_CID_EXPOSURE_ABSOLUTE", err);
+  const double before_us = exposure_us_;
   v4l2_control readback{exposure_control_, 0};
   exposure_us_ = 100.0 * double(xioctl(VIDIOC_G_CTRL, &readback) == 0 ? readback.value : units);
+  note_control_change(before_us);
+}
+
+void V4l2Camera::note_control_change(double before_us) {
+  control_changed_at_ns_ = sys_.monotonic_ns();  // after VIDIOC_S_CTRL returned: never too early
+  exposure_bound_us_ = std::max(before_us, exposure_us_);
 }
 
 void V4l2Camera::set_gain(double gain) {
@@ -549,6 +561,7 @@ void V4l2Camera::set_gain(double gain) {
   if (const int err = xioctl(VIDIOC_S_CTRL, &control)) fail_errno("VIDIOC_S_CTRL gain", err);
   v4l2_control readback{gain_control_, 0};
   gain_ = double(xioctl(VIDIOC_G_CTRL, &readback) == 0 ? readback.value : value) / gain_unity_;
+  note_control_change(exposure_us_);
 }
 
 std::optional<V4l2Camera::Dequeued> V4l2Camera::dequeue() {
@@ -591,7 +604,7 @@ Frame V4l2Camera::make_frame(const Dequeued& buffer) const {
   const size_t used = buffer.bytesused > 0 ? std::min<size_t>(buffer.bytesused, mapped.length()) : mapped.length();
   Frame frame;
   frame.image = convert_frame(std::span<const std::uint8_t>(mapped.data(), used), layout_, conversion_);
-  frame.t_monotonic_ns = buffer.timestamp_ns;
+  frame.t_monotonic_ns = exposure_start_ns(buffer);
   frame.sequence = buffer.sequence;
   frame.exposure_us = exposure_us_;
   frame.gain = gain_;
@@ -600,12 +613,26 @@ Frame V4l2Camera::make_frame(const Dequeued& buffer) const {
   return frame;
 }
 
+std::int64_t V4l2Camera::exposure_start_ns(const Dequeued& buffer) const {
+  if ((buffer.flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_SOE) return buffer.timestamp_ns;
+  // V4L2_BUF_FLAG_TSTAMP_SRC_EOF (or a source the kernel does not name): stamped when the last
+  // row was read. A rolling shutter began exposing the first row one exposure and one readout
+  // earlier, and a readout never takes longer than the frame interval. Without an exposure
+  // control the exposure is bounded by the interval too.
+  const std::int64_t exposure_ns =
+      exposure_control_ ? std::llround(std::max(exposure_us_, exposure_bound_us_) * 1e3) : frame_period_ns_;
+  return buffer.timestamp_ns - exposure_ns - frame_period_ns_;
+}
+
 Frame V4l2Camera::fresh_frame(std::int64_t changed_at_ns) {
   if (!streaming_) fail("not streaming");
-  // A frame is fresh when its timestamp is at least one frame period after the change: its whole
-  // exposure (no longer than the period) then began after the change, whether the driver stamps
-  // the start or the end of the frame.
-  const std::int64_t cutoff = changed_at_ns + frame_period_ns_;
+  // A frame is fresh when its exposure (the first row's, estimated from the timestamp as above)
+  // began at least one frame period after the change, and at least control_latency_frames periods
+  // after the last exposure or gain write, so that it was taken with the exposure and gain it is
+  // recorded with. The period of margin covers a change that shows one frame late.
+  std::int64_t cutoff = changed_at_ns + frame_period_ns_;
+  if (control_changed_at_ns_ != INT64_MIN)
+    cutoff = std::max(cutoff, control_changed_at_ns_ + control_latency_frames_ * frame_period_ns_);
   std::optional<std::uint32_t> first_fresh;
   int bad_in_a_row = 0;
   std::string last_bad;
@@ -620,7 +647,7 @@ Frame V4l2Camera::fresh_frame(std::int64_t changed_at_ns) {
     std::string bad;
     if (b.flags & V4L2_BUF_FLAG_ERROR) {
       bad = "the driver flagged it corrupt (V4L2_BUF_FLAG_ERROR)";
-    } else if (b.timestamp_ns >= cutoff) {
+    } else if (exposure_start_ns(b) >= cutoff) {
       if (!first_fresh) first_fresh = b.sequence;
       if (std::uint32_t(b.sequence - *first_fresh) >= std::uint32_t(skip_frames_)) {
         try {

@@ -2,6 +2,7 @@
 // A V4L2 (Video4Linux2) capture device as a btfkit Camera: single-planar video capture with
 // memory-mapped streaming I/O, manual exposure and gain, and fresh frames after a change.
 // docs/camera-v4l2.md describes the ioctl sequence, the freshness rule and the error messages.
+#include <climits>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -35,7 +36,13 @@ struct V4l2CameraOptions {
   double frame_interval_s = 0;  // VIDIOC_S_PARM; 0 keeps the current one. Long exposures need a long interval
   unsigned buffer_count = 4;    // VIDIOC_REQBUFS; the driver may grant more or fewer (at least 2 needed)
   double timeout_s = 2;         // longest wait for one frame, on top of two frame intervals
-  int skip_frames = 0;          // frames discarded after the first fresh one (exposure applied late)
+  int skip_frames = 0;          // frames discarded after the first fresh one (a light that shows late)
+  // A new exposure or gain is taken to apply to frames whose exposure begins at least this many
+  // frame intervals after VIDIOC_S_CTRL returned; earlier frames are never returned, so a frame's
+  // recorded exposure and gain are the ones it was taken with. 1 suits a sensor that latches a
+  // control at the next frame start; cameras that apply controls N frames late need N (found by
+  // experiment: `btfkit devices` cannot tell). docs/camera-v4l2.md, "Controls and their latency".
+  int control_latency_frames = 1;
   std::optional<double> exposure_us;  // set at open; unset leaves the device's value (auto exposure still off)
   std::optional<double> gain;         // linear; set at open (see gain_control_at_unity)
   // The gain control value that means 1x. Linear gain g is written as round(g * this), clamped to
@@ -154,6 +161,8 @@ class V4l2Camera : public Camera {
   void requeue(std::uint32_t index);
   bool wait_readable(int timeout_ms);         // false on timeout
   Frame make_frame(const Dequeued& buffer) const;
+  std::int64_t exposure_start_ns(const Dequeued& buffer) const;
+  void note_control_change(double old_exposure_us);
 
   V4l2Syscalls& sys_;
   std::string path_, id_, card_, bus_info_;
@@ -168,6 +177,12 @@ class V4l2Camera : public Camera {
   std::int64_t gain_min_ = 0, gain_max_ = 0, gain_step_ = 1;
   double gain_unity_ = 0;
   double exposure_us_ = 0, gain_ = 1;
+  int control_latency_frames_ = 1;
+  // When the last exposure or gain write returned (CLOCK_MONOTONIC), and the longest exposure a
+  // frame may have had since (the old one or the new one): frames exposed before the change plus
+  // the latency are not returned.
+  std::int64_t control_changed_at_ns_ = INT64_MIN;
+  double exposure_bound_us_ = 0;
   std::vector<MappedBuffer> buffers_;  // declared after fd_: unmapped before the close
   bool streaming_ = false;
 };

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <sys/ioctl.h>
 #include <sys/mman.h>
+#include <time.h>
 #include <unistd.h>
 
 namespace btfkit::acquisition {
@@ -18,6 +19,11 @@ class KernelV4l2Syscalls final : public V4l2Syscalls {
   }
   int munmap(void* addr, std::size_t length) override { return ::munmap(addr, length); }
   int poll(pollfd* fds, nfds_t nfds, int timeout_ms) override { return ::poll(fds, nfds, timeout_ms); }
+  std::int64_t monotonic_ns() override {
+    timespec t{};
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return std::int64_t(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+  }
 };
 
 }  // namespace

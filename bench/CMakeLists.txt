@@ -26,3 +26,7 @@ target_include_directories(make_ubo_btf PRIVATE ${PROJECT_SOURCE_DIR})
 add_executable(bench_render bench_render.cpp)
 target_link_libraries(bench_render PRIVATE btfkit_render btfkit_model btfkit_sim btfkit_core benchmark::benchmark)
 target_compile_definitions(bench_render PRIVATE BTFKIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The hand-written V4L2 pixel conversions beside OpenCV's cvtColor (docs/dependencies.md).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
+add_executable(bench_pixel_formats bench_pixel_formats.cpp)
+target_link_libraries(bench_pixel_formats PRIVATE btfkit_acquisition btfkit_core opencv_core opencv_imgproc benchmark::benchmark)

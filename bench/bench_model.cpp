@@ -7,6 +7,7 @@
 #include <sys/resource.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -17,6 +18,7 @@
 #include "model/gram_kernel.hpp"
 #include "model/synthesis.hpp"
 #include "model/tensortextures.hpp"
+#include "model/tucker_residual.hpp"
 #include "sim/hemisphere.hpp"
 #include "sim/random.hpp"
 
@@ -167,6 +169,16 @@ int main(int argc, char** argv) {
   const double bound = flops / (peak_gflops * 1e9) + 2 * read_s;
   std::printf("products: %.0f GFLOP (ST-HOSVD count); bound %.2f s (products at peak %.2f s + 2 reads %.2f s): %.2fx the bound\n",
               flops / 1e9, bound, flops / (peak_gflops * 1e9), 2 * read_s, build_s / bound);
+
+  // Above kDirectResidualValues the reported error comes from energies: checked here against the
+  // residual computed directly (what it costs is why it is not done in every build).
+  if (!m.texels_truncated()) {
+    t = Clock::now();
+    const double total = sum_of_squares(D);
+    const double direct = std::sqrt(residual_squares(D, m.basis, m.U_illum, m.U_view) / total);
+    std::printf("relative error %.7f reported, %.7f from the residual computed directly (%.1e relative; %.1f s)\n",
+                m.relative_error, direct, std::abs(m.relative_error - direct) / direct, seconds(t));
+  }
 
   Model model;
   model.tt = m;

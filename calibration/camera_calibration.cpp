@@ -8,6 +8,7 @@
 #include "calibration/opencv_reference.hpp"
 #include "core/direction.hpp"
 #include "core/parallel.hpp"
+#include "core/statistics.hpp"
 #include "rectify/homography.hpp"
 #include "rectify/pose.hpp"
 
@@ -19,12 +20,6 @@ std::string fixed(double v, int digits) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
-}
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
 }
 
 // Angle between the board's plane and the image plane.
@@ -198,7 +193,7 @@ CameraCalibration calibrate_camera(const std::vector<CalibrationPhoto>& photos, 
     r.tilt_deg = tilt_deg(b.poses[k]);
     photo_rms.push_back(r.rms_px);
   }
-  const double median_rms = median(photo_rms);
+  const double median_rms = upper_median(photo_rms, 0.0);
   for (size_t k = 0; k < used.size(); ++k) {
     PhotoReport& r = out.photos[used_index[k]];
     if (r.rms_px > o.photo_outlier_factor * median_rms && r.rms_px > o.photo_outlier_floor_px)

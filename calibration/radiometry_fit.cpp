@@ -10,6 +10,7 @@
 #include "core/camera_model.hpp"
 #include "core/error.hpp"
 #include "core/parallel.hpp"
+#include "core/statistics.hpp"
 #include "rectify/reflectance.hpp"
 
 namespace btfkit::calibration {
@@ -181,8 +182,7 @@ RadiometryFitResult fit_radiometry(const rectify::RectifiedSet& set, const Radio
     if (round == 1) break;
     std::vector<double> abs_r(residuals.size());
     for (size_t k = 0; k < residuals.size(); ++k) abs_r[k] = std::abs(residuals[k]);
-    std::nth_element(abs_r.begin(), abs_r.begin() + long(abs_r.size() / 2), abs_r.end());
-    const double limit = o.outlier_sigmas * 1.4826 * std::max(abs_r[abs_r.size() / 2], 1e-6);
+    const double limit = o.outlier_sigmas * 1.4826 * std::max(upper_median(std::move(abs_r)), 1e-6);
     for (size_t i = 0; i < images.size(); ++i)
       for (size_t k = 0; k < images[i].blocks.size(); ++k)
         for (int c = 0; c < 3; ++c)

@@ -10,7 +10,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
 #include "cli/common_options.hpp"
 #include "cli/invocation.hpp"
@@ -22,6 +21,7 @@
 #include "core/memory.hpp"
 #include "core/progress.hpp"
 #include "core/output_paths.hpp"
+#include "input/btf_input.hpp"
 #include "model/grid_completion.hpp"
 #include "model/model_file.hpp"
 #include "model/out_of_core.hpp"
@@ -113,8 +113,8 @@ Command add_build_command(CLI::App& app) {
   struct Options {
     std::string input, out, ranks, method = "sthosvd", transfer = "auto", directions = "measured", fill, memory_limit,
         scratch;
-    double target_error = 0, turntable_angle = NAN;
-    int threads = 0;
+    double target_error = 0, turntable_angle = NAN, hooi_tolerance = model::DecompositionOptions{}.hooi_tolerance;
+    int threads = 0, hooi_sweeps = model::DecompositionOptions{}.hooi_iterations;
     bool json = false, truncate_texels = false, allow_incomplete = false, out_of_core = false, quiet = false;
   };
   auto o = std::make_shared<Options>();
@@ -126,6 +126,10 @@ Command add_build_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   sub->add_flag("--truncate-texels", o->truncate_texels, "With --target-error: truncate the texel mode as well (the error budget shared by three modes)");
   sub->add_option("--method", o->method, "hosvd, sthosvd (default) or hooi")->check(CLI::IsMember({"hosvd", "sthosvd", "hooi"}));
+  sub->add_option("--hooi-sweeps", o->hooi_sweeps, "HOOI: at most this many sweeps (default 100)")->check(CLI::Range(1, 100000));
+  sub->add_option("--hooi-tolerance", o->hooi_tolerance,
+                  "HOOI: stop when a sweep improves the relative error by less than this fraction of it (default 1e-8)")
+      ->check(CLI::Range(0.0, 1.0));
   add_transfer_option(sub, o->transfer);
   sub->add_option("--directions", o->directions,
                   "Rectified sets: view directions measured (default; per view, the mean of its photos' measured "
@@ -155,6 +159,8 @@ Command add_build_command(CLI::App& app) {
             model::DecompositionOptions d;
             d.method = model::parse_method(o->method);
             d.target_error = o->target_error;
+            d.hooi_iterations = o->hooi_sweeps;
+            d.hooi_tolerance = o->hooi_tolerance;
             if (o->truncate_texels && !(o->target_error > 0))
               throw Error("build: --truncate-texels goes with --target-error (with --ranks, give the texel rank)");
             d.truncate_texels = o->truncate_texels;
@@ -178,17 +184,17 @@ Command add_build_command(CLI::App& app) {
               d.illum_rank = r[1];
               d.view_rank = r[2];
             }
-            BtfInputOptions in;
+            input::BtfInputOptions in;
             in.threads = o->threads;
             in.allow_incomplete = o->allow_incomplete;
             refuse_output_inside_input(o->out, o->input);
             in.transfer = parse_transfer(o->transfer);
             in.directions = rectify::parse_direction_source(o->directions);
             if (!std::isnan(o->turntable_angle)) in.turntable_angle = o->turntable_angle;
-            const BtfInputPlan plan = plan_btf_input(o->input, in);
+            const input::BtfInputPlan plan = input::plan_btf_input(o->input, in);
             const std::string& kind = plan.kind;
             const rectify::ModelViewDirections& dirs = plan.view_directions;
-            const TensorRows rows = tensor_rows(plan);
+            const input::TensorRows rows = input::tensor_rows(plan);
             // btfkit-mpi: this process's slab of texel rows; the first gathers all of T.
             const Distribution& procs = distribution();
             const model::RowRange slab = procs.size > 1
@@ -217,17 +223,17 @@ Command add_build_command(CLI::App& app) {
             std::optional<Progress> images_progress;
             if (memory.out_of_core && !plan.btf && !quiet)
               images_progress.emplace("decode images", long(plan.images.size()), "images");
-            StreamedInput streamed;
+            input::StreamedInput streamed;
             model::BtfData data;
             if (memory.out_of_core)
-              streamed = stream_btf_input(
+              streamed = input::stream_btf_input(
                   plan, scratch, memory.block_rows, o->threads,
                   [&](long) {
                     if (images_progress) images_progress->advance();  // from the decoding threads
                   },
                   slab);
             else
-              data = assemble_btf_input(plan, o->threads);
+              data = input::assemble_btf_input(plan, o->threads);
             if (images_progress) images_progress->finish();
             if (memory.out_of_core) data = std::move(streamed.data);
             if (procs.size > 1) {  // each process counted its slab's
@@ -308,6 +314,7 @@ Command add_build_command(CLI::App& app) {
                                   {"singular_values", svs},
                                   {"storage_bytes", storage}, {"data_bytes", data_bytes},
                                   {"relative_error", t.relative_error}, {"hooi_errors", t.hooi_errors},
+                                  {"hooi_converged", t.hooi_converged},
                                   {"filled_values", data.filled_values}, {"missing_images", data.missing_images},
                                   {"unrectified_images", data.unrectified_images},
                                   {"completion", completion_json},
@@ -347,6 +354,9 @@ Command add_build_command(CLI::App& app) {
             if (!dirs.views.empty()) print_view_directions(dirs);
             std::printf("  storage    %s (%.1f%% of the data)\n", format_bytes(storage).c_str(), 100.0 * double(storage) / double(data_bytes));
             std::printf("  error      %.5f relative (RMS over the input)\n", t.relative_error);
+            if (d.method == model::Method::Hooi)
+              std::printf("  hooi       %zu sweeps, %s\n", t.hooi_errors.size(),
+                          t.hooi_converged ? "converged" : "stopped at --hooi-sweeps before the tolerance");
             std::printf("  time       %s (load %s)\n", format_duration(total_s).c_str(), format_duration(load_s).c_str());
             std::printf("  memory     peak %s of the %s limit", format_bytes(peak).c_str(),
                         format_bytes(std::uint64_t(mi.memory_limit)).c_str());

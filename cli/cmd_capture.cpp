@@ -5,11 +5,11 @@
 #include <nlohmann/json.hpp>
 
 #include "acquisition/capture_session.hpp"
+#include "acquisition/rig_devices.hpp"
 #include "acquisition/rig_file.hpp"
 #include "acquisition/stop_signal.hpp"
 #include "cli/commands.hpp"
 #include "cli/format.hpp"
-#include "cli/rig_devices.hpp"
 #include "core/error.hpp"
 #include "sim/sim_capture.hpp"
 
@@ -45,7 +45,7 @@ Command add_capture_command(CLI::App& app) {
               run.stop_requested = acquisition::stop_requested;
               s = sim::run_sim_capture(c, o->out, progress, run);
             } else {
-              RealRig real(rig);
+              acquisition::RealRig real(rig);
               acquisition::CaptureOptions co;
               co.resume = o->resume;
               co.progress = progress;

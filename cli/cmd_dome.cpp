@@ -5,9 +5,9 @@
 #include <memory>
 #include <thread>
 
+#include "acquisition/rig_devices.hpp"
 #include "acquisition/stop_signal.hpp"
 #include "cli/commands.hpp"
-#include "cli/rig_devices.hpp"
 #include "core/error.hpp"
 
 namespace btfkit::cli {
@@ -29,7 +29,7 @@ Command add_dome_command(CLI::App& app) {
             const acquisition::RigFile rig = acquisition::read_rig_file(o->rig);
             if (rig.sim) throw FileError(o->rig, "a simulated rig has no dome lines to switch");
             const acquisition::StopSignalGuard signals;  // Ctrl-C: lines off at once, then stop
-            RealRig real(rig, true);                        // opening switches every line off
+            acquisition::RealRig real(rig, true);           // opening switches every line off
             acquisition::GpioDome& dome = real.dome();
             if (!test->parsed()) {
               std::printf("btfkit dome off: %d LEDs of %s off\n", dome.size(), rig.name.c_str());

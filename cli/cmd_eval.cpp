@@ -6,9 +6,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cli/btf_input.hpp"
+#include "input/btf_input.hpp"
 #include "cli/commands.hpp"
 #include "cli/common_options.hpp"
+#include "cli/format.hpp"
 #include "core/error.hpp"
 #include "core/json_io.hpp"
 #include "model/evaluate.hpp"
@@ -44,7 +45,7 @@ Command add_eval_command(CLI::App& app) {
   return {sub, [o] {
             const model::Model m = model::load_model(o->model);
             std::string kind;
-            BtfInputOptions in;
+            input::BtfInputOptions in;
             in.threads = o->threads;
             // Bonn images are decoded as the model was built from them.
             try {
@@ -54,14 +55,14 @@ Command add_eval_command(CLI::App& app) {
             }
             in.directions = rectify::parse_direction_source(o->directions);
             in.allow_incomplete = o->allow_incomplete;
-            const model::BtfData data = load_btf_input(o->input, in, kind);
+            const model::BtfData data = input::load_btf_input(o->input, in, kind);
             model::EvaluationOptions eo;
             eo.holdout = o->holdout;
             eo.data_name = o->input;
             model::Evaluation e = model::evaluate(m, data, eo);
             if (!o->novel.empty()) {
               std::string novel_kind;
-              e.novel = model::evaluate_novel(m, load_btf_input(o->novel, in, novel_kind), o->novel, e.peak);
+              e.novel = model::evaluate_novel(m, input::load_btf_input(o->novel, in, novel_kind), o->novel, e.peak);
             }
             if (o->json) {
               std::printf("%s\n", model::to_json(e, {o->model, o->input, o->directions}).dump(2).c_str());
@@ -78,23 +79,31 @@ Command add_eval_command(CLI::App& app) {
             std::printf("  %-34s %-12s %-10s %s\n", "", "RMSE", "PSNR", "storage (floats)");
             std::printf("  %-34s %-12.5g %-10.2f %ld\n", "TensorTextures, sampled images", e.tensortextures.rmse,
                         e.tensortextures.psnr_db, long(e.tensortextures.storage_floats));
+            // Filled values (no image, masked texels) are never scored: say how much of each figure's data they were.
+            auto filled = [](const model::Coverage& c) {
+              return c.filled_fraction > 0 ? ", " + format_percent(c.filled_fraction) + " of its values filled, not scored" : std::string();
+            };
             std::printf("  %-34s %-12.5g %-10.2f %ld (%ld components)\n", "PCA at matched storage", e.pca.rmse, e.pca.psnr_db,
                         long(e.pca.storage_floats), long(e.pca.components));
+            if (e.tensortextures.coverage.filled_fraction > 0)
+              std::printf("  (both over the %ld measured values: %s of the data were filled, not scored)\n",
+                          long(e.tensortextures.coverage.measured_values),
+                          format_percent(e.tensortextures.coverage.filled_fraction).c_str());
             const model::HeldOut& lights = e.held_out_lights;
             if (!lights.slices.empty())
-              std::printf("  %-34s %-12.5g %-10.2f (%zu lights left out, one at a time)\n", "TensorTextures, held-out lights",
-                          lights.rmse, lights.psnr_db, lights.slices.size());
+              std::printf("  %-34s %-12.5g %-10.2f (%zu lights left out, one at a time%s)\n", "TensorTextures, held-out lights",
+                          lights.rmse, lights.psnr_db, lights.slices.size(), filled(lights.coverage).c_str());
             const model::HeldOut& views = e.held_out_views;
             if (!views.slices.empty())
-              std::printf("  %-34s %-12.5g %-10.2f (%zu views left out, one at a time)\n", "TensorTextures, held-out views",
-                          views.rmse, views.psnr_db, views.slices.size());
+              std::printf("  %-34s %-12.5g %-10.2f (%zu views left out, one at a time%s)\n", "TensorTextures, held-out views",
+                          views.rmse, views.psnr_db, views.slices.size(), filled(views.coverage).c_str());
             if (e.novel) {
               const model::NovelEvaluation& n = *e.novel;
               std::printf("  %-34s %-12.5g %-10.2f (%ld images of %s", "TensorTextures, new directions", n.rmse, n.psnr_db,
                           n.images, o->novel.c_str());
               if (n.clamped) std::printf(", %ld outside the sampled directions", n.clamped);
-              std::printf(")\n  %-34s %-12.5g %-10.2f (for comparison)\n", "  nearest sampled pair instead", n.nearest_rmse,
-                          n.nearest_psnr_db);
+              std::printf("%s)\n  %-34s %-12.5g %-10.2f (for comparison)\n", filled(n.coverage).c_str(),
+                          "  nearest sampled pair instead", n.nearest_rmse, n.nearest_psnr_db);
             }
             return 0;
           }};

@@ -6,7 +6,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
 #include "cli/format.hpp"
 #include "core/direction.hpp"
@@ -14,6 +13,7 @@
 #include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "core/ubo_btf.hpp"
+#include "input/btf_input.hpp"
 #include "rectify/rectified_set.hpp"
 
 namespace btfkit::cli {
@@ -209,7 +209,7 @@ Command add_info_command(CLI::App& app) {
             const fs::path dir = o->dir;
             if (fs::exists(dir / "session.json")) return session_info(dir, o->verify, o->json);
             if (fs::exists(dir / "manifest.json")) return rectified_info(dir, o->json);
-            if (is_ubo_btf_file(dir)) return ubo_btf_info(dir, o->json);
+            if (input::is_ubo_btf_file(dir)) return ubo_btf_info(dir, o->json);
             throw FileError(dir, "not a btfkit dataset (no session.json or manifest.json) nor a .btf file");
           }};
 }

@@ -14,6 +14,7 @@
 #include "calibration/session_rectification.hpp"
 #include "core/radiometry_model.hpp"
 #include "core/json_io.hpp"
+#include "core/statistics.hpp"
 #include "rectify/batch.hpp"
 #include "rectify/near_field.hpp"
 
@@ -22,12 +23,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
 
 json options_json(const rectify::RectifyOptions& o) {
   return {{"decimate", o.detector.decimate}, {"blur_sigma", o.detector.blur_sigma},
@@ -105,35 +100,35 @@ void print_summary(const rectify::BatchSummary& s, const fs::path& out, const re
                 s.off_their_view.size() - 10);
   if (!rms.empty()) {
     std::printf("  corner RMS      median %.4f px after refinement (DLT alone %.4f px), max %.4f px\n",
-                median(rms), median(rms_dlt), *std::max_element(rms.begin(), rms.end()));
-    std::printf("  tags used       median %.0f of %zu\n", median(used), board_tags);
+                upper_median(rms), upper_median(rms_dlt), *std::max_element(rms.begin(), rms.end()));
+    std::printf("  tags used       median %.0f of %zu\n", upper_median(used), board_tags);
   }
   if (!shift.empty()) {
     const auto [lo, hi] = std::minmax_element(shift.begin(), shift.end());
-    std::printf("  edge shift      median %+.3f px (%+.3f to %+.3f), taken out of the corners", median(shift), *lo, *hi);
+    std::printf("  edge shift      median %+.3f px (%+.3f to %+.3f), taken out of the corners", upper_median(shift), *lo, *hi);
     // Beyond a few hundredths of a pixel: the photos' tone curve is not the one they were decoded with.
-    if (std::abs(median(shift)) > 0.03) std::printf(": is --transfer right? (or defocus)");
+    if (std::abs(upper_median(shift)) > 0.03) std::printf(": is --transfer right? (or defocus)");
     std::printf("\n");
   }
   if (truth && !h_err.empty()) {
     std::printf("  vs ground truth homography error median %.4f px (max %.4f), corner error median %.4f px, ",
-                median(h_err), *std::max_element(h_err.begin(), h_err.end()), median(c_err));
+                upper_median(h_err), *std::max_element(h_err.begin(), h_err.end()), upper_median(c_err));
     if (psnr.empty())
       std::printf("textures not compared (the truth's texel density differs)\n");
     else
-      std::printf("texture PSNR median %.2f dB\n", median(psnr));
+      std::printf("texture PSNR median %.2f dB\n", upper_median(psnr));
   }
   if (s.measured_poses == 0) {
     std::printf("  view dirs       nominal (no camera model: no pose measured)\n");
   } else {
     std::printf("  view dirs       measured for %ld of %ld images (board pose)", s.measured_poses, s.total);
     if (!deviation.empty())
-      std::printf("; from the nominal ones median %.3f deg, max %.3f deg", median(deviation), max_of(deviation));
+      std::printf("; from the nominal ones median %.3f deg, max %.3f deg", upper_median(deviation), max_of(deviation));
     std::printf("\n");
   }
   if (truth && !v_err.empty())
     std::printf("  vs ground truth view direction error median %.4f deg (max %.4f); nominal directions median %.3f deg (max %.3f)\n",
-                median(v_err), max_of(v_err), median(v_err_nominal), max_of(v_err_nominal));
+                upper_median(v_err), max_of(v_err), upper_median(v_err_nominal), max_of(v_err_nominal));
   for (size_t k = 0; k < s.view_deviating.size(); ++k) {
     if (k == 10) {
       std::printf("  ... and %zu more images off their nominal view direction (records.jsonl: view_deviation_deg)\n",

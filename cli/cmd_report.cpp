@@ -5,7 +5,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "cli/btf_input.hpp"
 #include "cli/commands.hpp"
 #include "cli/common_options.hpp"
 #include "cli/invocation.hpp"
@@ -13,6 +12,7 @@
 #include "core/error.hpp"
 #include "core/json_io.hpp"
 #include "core/output_paths.hpp"
+#include "input/btf_input.hpp"
 #include "model/model_file.hpp"
 #include "rectify/rectified_set.hpp"
 #include "render/report.hpp"
@@ -72,16 +72,16 @@ Command add_report_command(CLI::App& app) {
             for (const auto& input : {in.session, in.rectified, in.model_file, novel})
               if (!input.empty()) refuse_output_inside_input(out, input);
             const model::Model m = model::load_model(in.model_file);
-            BtfInputOptions bi;
+            input::BtfInputOptions bi;
             bi.threads = o->threads;
             bi.transfer = parse_transfer(json_field_or<std::string>(m.metadata, "transfer", "auto", "metadata"));
             bi.directions = rectify::parse_direction_source(o->directions);
             std::string kind;
-            const model::BtfData data = load_btf_input(in.rectified, bi, kind);
+            const model::BtfData data = input::load_btf_input(in.rectified, bi, kind);
             model::BtfData novel_data;
             in.model = &m, in.data = &data, in.data_name = in.rectified.string();
             if (!novel.empty()) {
-              novel_data = load_btf_input(novel, bi, kind);
+              novel_data = input::load_btf_input(novel, bi, kind);
               in.novel = &novel_data, in.novel_name = novel.string();
             }
             // How the inputs were made: as recorded (the model's build, each rendering), or the

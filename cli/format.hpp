@@ -17,4 +17,11 @@ inline std::string format_bytes(std::uint64_t b) {
   return buf;
 }
 
+// A fraction as a percentage with three significant digits: "2.5%", "0.0417%".
+inline std::string format_percent(double fraction) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g%%", 100.0 * fraction);
+  return buf;
+}
+
 }  // namespace btfkit::cli

@@ -59,6 +59,17 @@ void remove_quietly(const std::filesystem::path& path) {
 
 }  // namespace
 
+FileSyscalls real_file_syscalls() {
+  return {.write = [](int fd, const void* data, std::size_t size) { return long(::write(fd, data, size)); },
+          .fsync = [](int fd) { return ::fsync(fd); },
+          .rename = [](const char* from, const char* to) { return ::rename(from, to); }};
+}
+
+FileSyscalls& file_syscalls() {
+  static FileSyscalls calls = real_file_syscalls();
+  return calls;
+}
+
 std::filesystem::path temporary_sibling(const std::filesystem::path& final_path) {
   // Appended piecewise: `"." + std::string` trips GCC 12's false -Wrestrict at -O3.
   std::string name = ".";
@@ -76,7 +87,7 @@ std::filesystem::path temporary_sibling(const std::filesystem::path& final_path)
 void fsync_path(const std::filesystem::path& path) {
   // O_RDONLY works for files and directories alike; fsync through any descriptor flushes the inode.
   FileDescriptor fd(open_or_throw(path, O_RDONLY));
-  if (::fsync(fd.get()) != 0) {
+  if (file_syscalls().fsync(fd.get()) != 0) {
     // Some file systems cannot fsync a directory (EINVAL); there is nothing more to flush then.
     const int err = errno;
     std::error_code ec;
@@ -98,7 +109,7 @@ void write_atomically(const std::filesystem::path& final_path,
   try {
     write(tmp);
     fsync_path(tmp);  // the data must be on disk before the name points at it
-    if (::rename(tmp.c_str(), final_path.c_str()) != 0) {
+    if (file_syscalls().rename(tmp.c_str(), final_path.c_str()) != 0) {
       const int err = errno;
       throw FileError(final_path, errno_text("cannot rename " + tmp.string() + " over it", err));
     }
@@ -128,7 +139,7 @@ void write_file_atomically(const std::filesystem::path& final_path, std::string_
     const char* data = contents.data();
     size_t left = contents.size();
     while (left > 0) {
-      const ssize_t n = ::write(fd.get(), data, left);
+      const long n = file_syscalls().write(fd.get(), data, left);
       if (n < 0) {
         if (errno == EINTR) continue;
         throw FileError(tmp, errno_text("cannot write"));

@@ -22,6 +22,18 @@ void write_atomically(const std::filesystem::path& final_path,
 void write_file_atomically(const std::filesystem::path& final_path, std::string_view contents);
 
 void fsync_path(const std::filesystem::path& path);  // file or directory
+
+// The system calls behind the functions above (write_file_atomically's writes, every fsync, the
+// rename), replaceable so that a test can watch their order or make one fail. Each behaves as
+// the POSIX call of its name (returns -1 and sets errno on failure); the defaults are those calls.
+// Process-wide and not synchronised: replace them only while nothing else writes files.
+struct FileSyscalls {
+  std::function<long(int fd, const void* data, std::size_t size)> write;
+  std::function<int(int fd)> fsync;
+  std::function<int(const char* from, const char* to)> rename;
+};
+FileSyscalls real_file_syscalls();
+FileSyscalls& file_syscalls();  // the ones in use: real_file_syscalls() unless replaced
 // Makes a new directory's entry durable: fsyncs the directory that holds it ("a/b/" -> "a").
 void fsync_parent_of(const std::filesystem::path& dir);
 // Reads the whole file; throws btfkit::FileError if it cannot. A file that is not a regular one

@@ -140,6 +140,8 @@ BtfData assemble_btf(const std::vector<BtfImage>& images, int lights, int views,
   auto mean = [&](Index t) { return count[size_t(t)] ? float(sum[size_t(t)] / count[size_t(t)]) : 0.0f; };
   for (const auto& [cell, t] : holes) b.D.data()[Index(cell) * T + t] = mean(t);
   b.filled_values = long(holes.size());
+  std::sort(holes.begin(), holes.end());  // the workers appended cells in any order
+  b.masked = std::move(holes);
   for (size_t cell = 0; cell < b.present.size(); ++cell) {
     if (b.present[cell]) continue;
     float* dst = b.D.data() + Index(cell) * T;

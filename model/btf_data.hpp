@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -28,6 +29,10 @@ struct BtfData {
   long filled_values = 0;                    // tensor entries filled as described above
   long missing_images = 0;                   // (light, view) cells with no accepted image
   std::vector<char> present;                 // per cell (light + lights * view): had an image
+  // The entries filled in cells that had an image (masked texels), as (cell, texel), sorted:
+  // with `present`, which values were measured (model/measured_values.hpp). Set by assemble_btf;
+  // empty where nothing was masked (and for out-of-core data, which are not evaluated).
+  std::vector<std::pair<size_t, Index>> masked;
   // What a value is: "value" (linear, 1 = full scale), "value_per_us" (merged brackets) or
   // "reflectance" (1 = a perfect white diffuser); set by the reader of the files.
   std::string units = "value";

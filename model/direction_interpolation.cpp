@@ -23,9 +23,13 @@ bool in_circumcircle(const Vector2d& a, const Vector2d& b, const Vector2d& c, co
   // a, b, c counter-clockwise.
   const double ax = a.x() - p.x(), ay = a.y() - p.y(), bx = b.x() - p.x(), by = b.y() - p.y(),
                cx = c.x() - p.x(), cy = c.y() - p.y();
-  const double det = (ax * ax + ay * ay) * (bx * cy - cx * by) - (bx * bx + by * by) * (ax * cy - cx * ay) +
-                     (cx * cx + cy * cy) * (ax * by - bx * ay);
-  return det > 1e-12;
+  const double a2 = ax * ax + ay * ay, b2 = bx * bx + by * by, c2 = cx * cx + cy * cy;
+  const double det = a2 * (bx * cy - cx * by) - b2 * (ax * cy - cx * ay) + c2 * (ax * by - bx * ay);
+  // Relative to the size of its terms: four cocircular LEDs (a ring of equal theta) give a
+  // determinant of rounding size, which must read as "on the circle" (not inside) at any scale.
+  const double scale = a2 * (std::abs(bx * cy) + std::abs(cx * by)) + b2 * (std::abs(ax * cy) + std::abs(cx * ay)) +
+                       c2 * (std::abs(ax * by) + std::abs(bx * ay));
+  return det > 1e-12 * scale;
 }
 
 // Bowyer-Watson Delaunay triangulation; O(n^2), fine for the few hundred directions of a rig.
@@ -66,6 +70,31 @@ std::vector<std::array<int, 3>> delaunay(const std::vector<Vector2d>& pts) {
   return out;
 }
 
+// Convex hull of the projected points (Andrew's monotone chain), counter-clockwise, without
+// collinear points: the boundary when no triangle is left.
+std::vector<int> hull_2d(const std::vector<Vector2d>& p) {
+  std::vector<int> order(p.size());
+  for (size_t i = 0; i < p.size(); ++i) order[i] = int(i);
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return p[size_t(a)].x() < p[size_t(b)].x() || (p[size_t(a)].x() == p[size_t(b)].x() && p[size_t(a)].y() < p[size_t(b)].y());
+  });
+  std::vector<int> h;
+  auto turn_left = [&](int i) {
+    return orient(p[size_t(h[h.size() - 2])], p[size_t(h[h.size() - 1])], p[size_t(i)]) > 0;
+  };
+  for (int i : order) {  // lower hull
+    while (h.size() >= 2 && !turn_left(i)) h.pop_back();
+    h.push_back(i);
+  }
+  const size_t lower = h.size() + 1;
+  for (auto it = order.rbegin() + 1; it != order.rend(); ++it) {  // upper hull
+    while (h.size() >= lower && !turn_left(*it)) h.pop_back();
+    h.push_back(*it);
+  }
+  h.pop_back();  // the first point again
+  return h;
+}
+
 }  // namespace
 
 Vector2d project_hemisphere(const Vector3d& d) {
@@ -77,10 +106,15 @@ DirectionInterpolator::DirectionInterpolator(std::vector<Vector3d> directions) :
   if (directions_.empty()) throw Error("direction interpolation: no sampled directions");
   for (auto& d : directions_) d = checked_direction(d, "sampled direction", true);
   for (const auto& d : directions_) projected_.push_back(project_hemisphere(d));
-  if (directions_.size() >= 3) triangles_ = delaunay(projected_);
-  for (const auto& t : triangles_) {
+  // Triangles whose three directions are (nearly) coplanar with the origin span no cone: three
+  // LEDs on the horizon, which the projection sees as a proper triangle. Their matrices are
+  // singular (NaN weights), so they are left out.
+  std::vector<std::array<int, 3>> flat = directions_.size() >= 3 ? delaunay(projected_) : std::vector<std::array<int, 3>>{};
+  for (const auto& t : flat) {
     Eigen::Matrix3d M;
     M << directions_[size_t(t[0])], directions_[size_t(t[1])], directions_[size_t(t[2])];
+    if (!(std::abs(M.determinant()) > 1e-9)) continue;
+    triangles_.push_back(t);
     lu_.emplace_back(M);
   }
   // Boundary: edges that belong to exactly one triangle.
@@ -92,8 +126,14 @@ DirectionInterpolator::DirectionInterpolator(std::vector<Vector3d> directions) :
     }
   for (const auto& [e, c] : count)
     if (c == 1) boundary_.push_back({e.first, e.second});
-  if (triangles_.empty() && directions_.size() >= 2)  // collinear or two: segments between neighbours
-    for (int i = 0; i + 1 < int(directions_.size()); ++i) boundary_.push_back({i, i + 1});
+  if (triangles_.empty() && directions_.size() >= 2) {
+    const std::vector<int> hull = hull_2d(projected_);
+    if (hull.size() >= 3) {  // e.g. LEDs only on the horizon: the hull's edges
+      for (size_t i = 0; i < hull.size(); ++i) boundary_.push_back({hull[i], hull[(i + 1) % hull.size()]});
+    } else {  // collinear or two: segments between neighbours
+      for (int i = 0; i + 1 < int(directions_.size()); ++i) boundary_.push_back({i, i + 1});
+    }
+  }
 }
 
 DirectionInterpolator::Weights DirectionInterpolator::weights(const Vector3d& direction) const {

@@ -5,6 +5,7 @@
 
 #include "core/error.hpp"
 #include "core/json_io.hpp"
+#include "model/measured_values.hpp"
 #include "model/pca.hpp"
 #include "model/synthesis.hpp"
 #include "model/tensortextures.hpp"
@@ -12,31 +13,36 @@
 namespace btfkit::model {
 namespace {
 
-double rmse_slice(const Tensor& a, const Tensor& b, Index light, Index view) {
-  const Index T = a.dim(0);
-  const float* pa = a.data() + (light + a.dim(1) * view) * T;
-  const float* pb = b.data() + (light + b.dim(1) * view) * T;
+// Sums of squared differences over the valid values of one cell.
+double squares(const float* a, const float* b, const std::vector<char>& valid) {
   double sq = 0;
-  for (Index t = 0; t < T; ++t) sq += double(pa[t] - pb[t]) * (pa[t] - pb[t]);
-  return std::sqrt(sq / double(T));
+  for (size_t t = 0; t < valid.size(); ++t)
+    if (valid[t]) sq += double(a[t] - b[t]) * (a[t] - b[t]);
+  return sq;
 }
 
-double rmse_image(const Image& img, const float* truth) {
-  double sq = 0;
-  for (size_t t = 0; t < img.pixels.size(); ++t) sq += double(img.pixels[t] - truth[t]) * (img.pixels[t] - truth[t]);
-  return std::sqrt(sq / double(img.pixels.size()));
+double rms(double sq, Index n) { return n > 0 ? std::sqrt(sq / double(n)) : NAN; }
+
+const float* cell_of(const Tensor& D, Index light, Index view) { return D.data() + (light + D.dim(1) * view) * D.dim(0); }
+
+Coverage coverage(Index measured, Index values) {
+  return {measured, values > 0 ? 1.0 - double(measured) / double(values) : 0.0};
 }
 
-HeldOut held_out(const Model& m, const Tensor& D, size_t mode, int holdout, double peak) {
+HeldOut held_out(const Model& m, const Tensor& D, const MeasuredValues& measured, size_t mode, int holdout, double peak) {
   HeldOut h;
   double sq = 0;
+  Index n = 0, values = 0;
   for (const Index which : held_out_indices(D.dim(mode), holdout)) {
-    h.slices.push_back(held_out_error(m, D, mode, which));
-    sq += h.slices.back().rmse * h.slices.back().rmse;
+    h.slices.push_back(held_out_error(m, D, measured, mode, which));
+    const HeldOutSlice& s = h.slices.back();
+    if (s.coverage.measured_values > 0) sq += s.rmse * s.rmse * double(s.coverage.measured_values);
+    n += s.coverage.measured_values;
+    values += D.dim(0) * (mode == 1 ? D.dim(2) : D.dim(1));
   }
-  const int count = int(h.slices.size());
-  h.rmse = count > 0 ? std::sqrt(sq / count) : NAN;
+  h.rmse = h.slices.empty() ? NAN : rms(sq, n);
   h.psnr_db = psnr(h.rmse, peak);
+  h.coverage = coverage(n, values);
   return h;
 }
 
@@ -100,21 +106,30 @@ Model held_out_model(const Model& m, const Tensor& D, size_t mode, Index which) 
   return part;
 }
 
-HeldOutSlice held_out_error(const Model& m, const Tensor& D, size_t mode, Index which) {
+HeldOutSlice held_out_error(const Model& m, const Tensor& D, const MeasuredValues& measured, size_t mode, Index which) {
   const Model part = held_out_model(m, D, mode, which);
   const Synthesizer s(part);
   double sq = 0;
+  Index n = 0;
   bool clamped = false;
+  std::vector<char> valid;
   const Index others = mode == 1 ? D.dim(2) : D.dim(1);
   for (Index o = 0; o < others; ++o) {
     const Index l = mode == 1 ? which : o, v = mode == 1 ? o : which;
+    const Index count = measured.of_cell(size_t(l + D.dim(1) * v), valid);
+    if (count == 0) continue;  // nothing measured to predict: the "truth" there is filled
     bool c = false;
     const Image img = s.render(m.view_dirs[size_t(v)], m.light_dirs[size_t(l)], &c);
     clamped |= c;
-    const float* truth = D.data() + (l + D.dim(1) * v) * D.dim(0);
-    for (Index t = 0; t < D.dim(0); ++t) sq += double(img.pixels[size_t(t)] - truth[t]) * (img.pixels[size_t(t)] - truth[t]);
+    sq += squares(img.pixels.data(), cell_of(D, l, v), valid);
+    n += count;
   }
-  return {which, std::sqrt(sq / double(D.dim(0) * others)), clamped};
+  HeldOutSlice slice;
+  slice.index = which;
+  slice.rmse = rms(sq, n);
+  slice.clamped = clamped;
+  slice.coverage = coverage(n, D.dim(0) * others);
+  return slice;
 }
 
 Evaluation evaluate(const Model& m, const BtfData& data, const EvaluationOptions& options) {
@@ -124,6 +139,7 @@ Evaluation evaluate(const Model& m, const BtfData& data, const EvaluationOptions
     throw Error("eval: the model's shape does not match " + options.data_name + " (was it built from it?)");
   if (Index(data.present.size()) != D.dim(1) * D.dim(2))
     throw Error("eval: the presence grid of " + options.data_name + " does not match its data");
+  const MeasuredValues measured(data);
   Evaluation e;
   e.peak = peak_of(data);
   e.units = data.units;
@@ -134,21 +150,22 @@ Evaluation evaluate(const Model& m, const BtfData& data, const EvaluationOptions
   const PcaModel pca = fit_pca(D, k);
   const Tensor pr = reconstruct(pca, D.shape());
   double sq_tt = 0, sq_pca = 0;
-  Index sampled = 0;  // cells with an image: the others hold filled values, not data
+  std::vector<char> valid;
   for (Index v = 0; v < D.dim(2); ++v)
     for (Index l = 0; l < D.dim(1); ++l) {
-      if (!data.present[size_t(l + D.dim(1) * v)]) continue;
-      ++sampled;
-      const double a = rmse_slice(tt, D, l, v), b = rmse_slice(pr, D, l, v);
-      sq_tt += a * a, sq_pca += b * b;
-      e.per_image.push_back({l, v, a, b});
+      const Index n = measured.of_cell(size_t(l + D.dim(1) * v), valid);
+      if (n == 0) continue;  // no image, or every texel masked: filled values only
+      const double a = squares(cell_of(tt, l, v), cell_of(D, l, v), valid);
+      const double b = squares(cell_of(pr, l, v), cell_of(D, l, v), valid);
+      sq_tt += a, sq_pca += b;
+      e.per_image.push_back({l, v, rms(a, n), rms(b, n), n});
     }
-  const double rmse_tt = std::sqrt(sq_tt / double(sampled)), rmse_pca = std::sqrt(sq_pca / double(sampled));
-  e.tensortextures = {rmse_tt, psnr(rmse_tt, e.peak), storage};
+  const double rmse_tt = rms(sq_tt, measured.measured()), rmse_pca = rms(sq_pca, measured.measured());
+  e.tensortextures = {rmse_tt, psnr(rmse_tt, e.peak), storage, coverage(measured.measured(), measured.total())};
   e.pca = {rmse_pca, psnr(rmse_pca, e.peak), k * (D.dim(0) + e.images), k};
   // Leave one out: lights, then views, spread over the dome; rebuilt at the same ranks.
-  e.held_out_lights = held_out(m, D, 1, options.holdout, e.peak);
-  e.held_out_views = held_out(m, D, 2, options.holdout, e.peak);
+  e.held_out_lights = held_out(m, D, measured, 1, options.holdout, e.peak);
+  e.held_out_views = held_out(m, D, measured, 2, options.holdout, e.peak);
   return e;
 }
 
@@ -157,31 +174,36 @@ NovelEvaluation evaluate_novel(const Model& m, const BtfData& n, const std::stri
     throw Error("eval: " + name + " has " + std::to_string(n.width) + "x" + std::to_string(n.height) + "x" +
                 std::to_string(n.channels) + " textures, the model " + std::to_string(m.width) + "x" +
                 std::to_string(m.height) + "x" + std::to_string(m.channels) + " (rectify both at the same texel density)");
-  const Index lights = n.D.dim(1), T = n.D.dim(0);
+  const Index lights = n.D.dim(1);
   if (Index(n.present.size()) != lights * n.D.dim(2))
     throw Error("eval: the presence grid of " + name + " does not match its data");
+  const MeasuredValues measured(n);
   const Synthesizer s(m);
   NovelEvaluation out;
   out.input = name;
   double sq = 0, sq_nearest = 0;
+  std::vector<char> valid;
   for (Index v = 0; v < n.D.dim(2); ++v)
     for (Index l = 0; l < lights; ++l) {
-      if (!n.present[size_t(l + lights * v)]) continue;
-      const float* truth = n.D.data() + (l + lights * v) * T;
+      const Index count = measured.of_cell(size_t(l + lights * v), valid);
+      if (count == 0) continue;
+      const float* truth = cell_of(n.D, l, v);
       const Eigen::Vector3d& vd = n.view_dirs[size_t(v)];
       const Eigen::Vector3d& ld = n.light_dirs[size_t(l)];
       bool c = false;
-      const double r = rmse_image(s.render(vd, ld, &c), truth);
-      const double rn = rmse_image(s.render(Eigen::VectorXf(m.tt.U_illum.row(nearest_direction(m.light_dirs, ld))),
-                                            Eigen::VectorXf(m.tt.U_view.row(nearest_direction(m.view_dirs, vd)))),
-                                   truth);
-      sq += r * r, sq_nearest += rn * rn;
+      const double r = squares(s.render(vd, ld, &c).pixels.data(), truth, valid);
+      const double rn = squares(s.render(Eigen::VectorXf(m.tt.U_illum.row(nearest_direction(m.light_dirs, ld))),
+                                         Eigen::VectorXf(m.tt.U_view.row(nearest_direction(m.view_dirs, vd))))
+                                    .pixels.data(),
+                                truth, valid);
+      sq += r, sq_nearest += rn;
       ++out.images, out.clamped += c;
-      out.per_image.push_back({l, v, ld, vd, r, rn, c});
+      out.per_image.push_back({l, v, ld, vd, rms(r, count), rms(rn, count), c, count});
     }
   if (out.images == 0) throw Error("eval: " + name + " has no images");
-  out.rmse = std::sqrt(sq / double(out.images));
-  out.nearest_rmse = std::sqrt(sq_nearest / double(out.images));
+  out.rmse = rms(sq, measured.measured());
+  out.nearest_rmse = rms(sq_nearest, measured.measured());
+  out.coverage = coverage(measured.measured(), measured.total());
   out.psnr_db = psnr(out.rmse, peak);
   out.nearest_psnr_db = psnr(out.nearest_rmse, peak);
   return out;
@@ -191,30 +213,42 @@ nlohmann::json to_json(const NovelEvaluation& n) {
   nlohmann::json rows = nlohmann::json::array();
   for (const NovelImage& r : n.per_image)
     rows.push_back({{"light", r.light}, {"view", r.view}, {"light_dir", json_vec3(r.light_dir)}, {"view_dir", json_vec3(r.view_dir)},
-                    {"rmse", r.rmse}, {"nearest_rmse", r.nearest_rmse}, {"clamped", r.clamped}});
+                    {"rmse", r.rmse}, {"nearest_rmse", r.nearest_rmse}, {"clamped", r.clamped},
+                    {"measured_values", r.measured_values}});
   return {{"input", n.input}, {"images", n.images}, {"clamped", n.clamped}, {"rmse", n.rmse}, {"psnr_db", n.psnr_db},
-          {"nearest_rmse", n.nearest_rmse}, {"nearest_psnr_db", n.nearest_psnr_db}, {"per_image", rows}};
+          {"nearest_rmse", n.nearest_rmse}, {"nearest_psnr_db", n.nearest_psnr_db},
+          {"measured_values", n.coverage.measured_values}, {"filled_fraction", n.coverage.filled_fraction},
+          {"per_image", rows}};
 }
 
 nlohmann::json to_json(const Evaluation& e, const EvaluationSources& sources) {
   nlohmann::json rows = nlohmann::json::array();
   for (const ImageScore& r : e.per_image)
-    rows.push_back({{"light", r.light}, {"view", r.view}, {"tensortextures_rmse", r.tensortextures_rmse}, {"pca_rmse", r.pca_rmse}});
+    rows.push_back({{"light", r.light}, {"view", r.view}, {"tensortextures_rmse", r.tensortextures_rmse}, {"pca_rmse", r.pca_rmse},
+                    {"measured_values", r.measured_values}});
   auto slices = [](const HeldOut& h, const char* key) {
     nlohmann::json list = nlohmann::json::array();
-    for (const HeldOutSlice& s : h.slices) list.push_back({{key, s.index}, {"rmse", s.rmse}, {"clamped", s.clamped}});
+    for (const HeldOutSlice& s : h.slices)
+      list.push_back({{key, s.index}, {"rmse", s.rmse}, {"clamped", s.clamped},
+                      {"measured_values", s.coverage.measured_values}, {"filled_fraction", s.coverage.filled_fraction}});
     return list;
   };
   nlohmann::json j = {
       {"model", sources.model}, {"input", sources.input}, {"images", e.images}, {"directions", sources.directions},
       {"units", e.units}, {"psnr_peak", e.peak},
       {"tensortextures", {{"rmse", e.tensortextures.rmse}, {"psnr_db", e.tensortextures.psnr_db},
-                          {"storage_floats", e.tensortextures.storage_floats}}},
+                          {"storage_floats", e.tensortextures.storage_floats},
+                          {"measured_values", e.tensortextures.coverage.measured_values},
+                          {"filled_fraction", e.tensortextures.coverage.filled_fraction}}},
       {"pca", {{"rmse", e.pca.rmse}, {"psnr_db", e.pca.psnr_db}, {"components", e.pca.components},
                {"storage_floats", e.pca.storage_floats}}},
       {"held_out_lights", {{"rmse", e.held_out_lights.rmse}, {"psnr_db", e.held_out_lights.psnr_db},
+                           {"measured_values", e.held_out_lights.coverage.measured_values},
+                           {"filled_fraction", e.held_out_lights.coverage.filled_fraction},
                            {"lights", slices(e.held_out_lights, "light")}}},
       {"held_out_views", {{"rmse", e.held_out_views.rmse}, {"psnr_db", e.held_out_views.psnr_db},
+                          {"measured_values", e.held_out_views.coverage.measured_values},
+                          {"filled_fraction", e.held_out_views.coverage.filled_fraction},
                           {"views", slices(e.held_out_views, "view")}}},
       {"per_image", rows}};
   if (e.novel) j["novel_directions"] = to_json(*e.novel);

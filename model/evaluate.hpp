@@ -1,13 +1,18 @@
 #pragma once
 // How well a TensorTextures model reproduces the data it was built from and predicts directions it
 // was not built from (btfkit eval, the report; docs/model.md, "Evaluation"):
-// - the RMSE of its reconstruction of every sampled image (cells with data.present only: the
-//   others hold filled values, not data), against PCA at matched storage (model/pca.hpp);
+// - the RMSE of its reconstruction of every sampled image, against PCA at matched storage
+//   (model/pca.hpp);
 // - leave one out: lights, then views, spread over their indices, one at a time: the model is
 //   rebuilt without it at the same ranks and the left-out slice predicted by interpolation;
 // - a second capture at new directions: each of its images predicted by interpolation and, for
 //   comparison, from the nearest sampled light and view.
-// RMSE is in the data's units; PSNR against a peak (peak_of).
+// Every figure counts measured values only (model/measured_values.hpp): not the cells without an
+// image, not masked texels, in the data and in the held-out "truth" alike, since both hold
+// filled values there. Each says how many values it scored and what fraction of the values it
+// covers were filled. RMSE is in the data's units (the RMS over the values scored); PSNR against
+// a peak (peak_of).
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -16,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model/btf_data.hpp"
+#include "model/measured_values.hpp"
 #include "model/model_file.hpp"
 #include "model/tensor.hpp"
 
@@ -30,9 +36,17 @@ struct EvaluationOptions {
   void validate() const;  // throws Error
 };
 
+// What a figure scored: the measured values, and the fraction of the values it covers that were
+// filled (not scored).
+struct Coverage {
+  Index measured_values = 0;
+  double filled_fraction = 0;
+};
+
 struct Score {
   double rmse = 0, psnr_db = 0;
   Index storage_floats = 0;
+  Coverage coverage;  // of the whole data tensor
 };
 
 struct PcaScore {
@@ -41,19 +55,23 @@ struct PcaScore {
   Index components = 0;      // pca_components_for_storage at the model's storage
 };
 
-struct ImageScore {  // one sampled image
+struct ImageScore {  // one sampled image with a measured value
   Index light = 0, view = 0;
-  double tensortextures_rmse = 0, pca_rmse = 0;
+  double tensortextures_rmse = 0, pca_rmse = 0;  // over its measured texels
+  Index measured_values = 0;
 };
 
 struct HeldOutSlice {  // one light or view left out
   Index index = 0;
-  double rmse = 0;       // over every image of the other mode
+  double rmse = NAN;     // over the measured values of every image of the other mode (NaN: none)
   bool clamped = false;  // some direction predicted lay outside the remaining sampled ones
+  Coverage coverage;     // of the slice
 };
 
 struct HeldOut {
-  double rmse = 0, psnr_db = 0;  // over the slices (RMS of their RMSEs); NaN and inf when none
+  // Over the slices' measured values (RMS); NaN and inf when none.
+  double rmse = 0, psnr_db = 0;
+  Coverage coverage;  // of the slices left out
   std::vector<HeldOutSlice> slices;
 };
 
@@ -62,13 +80,15 @@ struct NovelImage {
   Eigen::Vector3d light_dir, view_dir;  // its directions
   double rmse = 0, nearest_rmse = 0;    // predicted by interpolation / by the nearest pair
   bool clamped = false;                 // outside the sampled directions
+  Index measured_values = 0;
 };
 
 struct NovelEvaluation {
   std::string input;  // the name it was given (evaluate_novel's `name`)
   long images = 0, clamped = 0;
-  double rmse = 0, psnr_db = 0;  // RMS over the images of their RMSEs
+  double rmse = 0, psnr_db = 0;  // RMS over the images' measured values
   double nearest_rmse = 0, nearest_psnr_db = 0;
+  Coverage coverage;  // of the novel capture's tensor
   std::vector<NovelImage> per_image;  // the cells with an image, view-major
 };
 
@@ -116,8 +136,8 @@ Tensor drop_slice(const Tensor& D, size_t mode, Index which);
 // with the model's directions but that one (so indices past `which` shift down by one).
 Model held_out_model(const Model& model, const Tensor& D, size_t mode, Index which);
 // Leave that light or view out (held_out_model) and predict its slice for every image of the
-// other mode by interpolation.
-HeldOutSlice held_out_error(const Model& model, const Tensor& D, size_t mode, Index which);
+// other mode by interpolation, scored on the slice's measured values.
+HeldOutSlice held_out_error(const Model& model, const Tensor& D, const MeasuredValues& measured, size_t mode, Index which);
 
 // What `btfkit eval --json` prints: the names are the command's arguments.
 struct EvaluationSources {

@@ -139,6 +139,21 @@ MatrixXd mode_gram(const Tensor& A, size_t mode, int threads) {
   return symmetric_from_lower(sum(partial));
 }
 
+MatrixXd mode_gram_double(const Tensor& A, size_t mode, int threads) {
+  const Index lo = A.before(mode), hi = A.after(mode), I = A.dim(mode);
+  const auto work = chunks(hi, lo, kGramChunk);
+  const int workers = std::max(1, std::min(resolve_thread_count(threads), int(work.size())));
+  std::vector<MatrixXd> partial(size_t(workers), MatrixXd::Zero(I, I));
+  parallel_for_workers(work.size(), workers, [&](size_t i, int w) {
+    const Chunk& c = work[i];
+    const Eigen::Map<const MatrixXf, 0, Eigen::OuterStride<>> a(A.data() + c.block * lo * I + c.row, c.rows, I,
+                                                                Eigen::OuterStride<>(lo));
+    const MatrixXd x = a.cast<double>();
+    partial[size_t(w)].selfadjointView<Eigen::Lower>().rankUpdate(x.transpose());
+  });
+  return symmetric_from_lower(sum(partial));
+}
+
 ModeGrams12 mode_grams_12(const Tensor& A, int threads, WhichGrams which) {
   if (A.modes() != 3) throw Error("mode_grams_12: the tensor must have 3 modes");
   const Index P = A.dim(0), L = A.dim(1), V = A.dim(2);

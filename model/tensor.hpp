@@ -65,6 +65,10 @@ MatrixXf unfold(const Tensor& A, size_t mode);
 
 // A_(n) A_(n)^T accumulated in double, without forming A_(n): the Gram matrix of mode n.
 MatrixXd mode_gram(const Tensor& A, size_t mode, int threads = 0);
+// The same Gram with every product and sum in double (Eigen, about a tenth of the speed). Where
+// the float block sums' ~1e-7 of the largest eigenvalue would move the small eigenvectors that
+// decide the error: HOOI's sweeps, at errors where its gain is that small.
+MatrixXd mode_gram_double(const Tensor& A, size_t mode, int threads = 0);
 
 // The Gram matrices of modes 1 and 2 of a 3-mode tensor in one pass over its buffer (blocks of
 // mode-0 rows read once for both); equal to mode_gram(A, 1) and mode_gram(A, 2). The trace of

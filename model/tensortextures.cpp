@@ -9,31 +9,15 @@
 #include "core/error.hpp"
 #include "core/parallel.hpp"
 #include "model/float_scratch_file.hpp"
+#include "model/tucker_residual.hpp"
 
 namespace btfkit::model {
 namespace {
 
 constexpr size_t kTexel = 0, kIllum = 1, kView = 2;
 
-// Sum of squares, in double, in parallel chunks (a pass over the whole tensor).
-double energy(const Tensor& t) {
-  constexpr Index kChunk = 1 << 20;
-  const Index chunks = (t.size() + kChunk - 1) / kChunk;
-  std::vector<double> part(size_t(chunks), 0.0);
-  parallel_for(size_t(chunks), 0, [&](size_t c) {
-    const Index lo = Index(c) * kChunk, hi = std::min(t.size(), lo + kChunk);
-    double e = 0;
-    for (Index k = lo; k < hi; ++k) e += double(t.data()[k]) * t.data()[k];
-    part[c] = e;
-  });
-  double e = 0;
-  for (double p : part) e += p;
-  return e;
-}
-
-// Orthonormal projections: ||D - D_hat||^2 = ||D||^2 - ||T||^2 (a pass over T, not D).
-double error_from_energies(double total, const Tensor& basis) {
-  return total > 0 ? std::sqrt(std::max(0.0, total - energy(basis)) / total) : 0.0;
+double relative_error_from(double residual_squares, double total) {
+  return total > 0 ? std::sqrt(std::max(0.0, residual_squares) / total) : 0.0;
 }
 
 Index fixed_rank(Index fixed, Index dim) {
@@ -58,6 +42,7 @@ WhichGrams first_pass_grams(const DecompositionOptions& o, Index L, Index V) {
   const bool views = views_first(L, V, fixed_rank(o.illum_rank, L), fixed_rank(o.view_rank, V));
   return {.mode1 = !views, .mode2 = views};
 }
+
 
 double energy_from_grams(const ModeGrams12& g) {
   return g.mode1.size() > 0 ? g.mode1.trace() : g.mode2.trace();
@@ -125,8 +110,9 @@ void finish_sequential(TensorTextures& m, const SequentialStart& st, const Matri
 // unfolding is the buffer itself, a texels x (R_illum R_view) matrix M: its right singular
 // vectors V come from the small column Gram M^T M, the left ones span M V_r, which is
 // orthonormalised by two rounds of Cholesky QR (Grams in double, products on the parallel mode-n
-// kernels). Then Z = T x_texels U_texel^T.
-void truncate_texel_mode(TensorTextures& m, Index fixed, double budget, bool by_error) {
+// kernels). Then Z = T x_texels U_texel^T. Returns ||T - Z x_texels U_texel||^2 (in double): what
+// the truncation adds to the squared error (orthogonal to the illumination and view residual).
+double truncate_texel_mode(TensorTextures& m, Index fixed, double budget, bool by_error) {
   Tensor& T = m.basis;
   const Index texels = T.dim(kTexel), rl = T.dim(kIllum), rv = T.dim(kView);
   T.reshape({texels, rl * rv});
@@ -135,7 +121,7 @@ void truncate_texel_mode(TensorTextures& m, Index fixed, double budget, bool by_
   if (b.singular_values.empty() || !(b.singular_values[0] > 0)) {  // T = 0: one zero component
     m.U_texel = MatrixXf::Identity(texels, 1);
     m.basis = Tensor({1, rl, rv});
-    return;
+    return 0.0;
   }
   Index rank = choose_rank(b.singular_values, fixed, budget, by_error);
   // Directions without energy cannot be orthonormalised from M V and carry nothing: not kept.
@@ -151,7 +137,17 @@ void truncate_texel_mode(TensorTextures& m, Index fixed, double budget, bool by_
   }
   m.U_texel = Eigen::Map<const MatrixXf>(Y.data(), texels, rank);
   T.reshape({texels, rl, rv});
-  m.basis = mode_product(T, m.U_texel.transpose(), kTexel);
+  Tensor Z = mode_product(T, m.U_texel.transpose(), kTexel);
+  // M - U_texel Z_(texels), a few columns at a time (no second T in memory).
+  const Eigen::Map<const MatrixXf> M(T.data(), texels, rl * rv), Zm(Z.data(), rank, rl * rv);
+  double squares = 0;
+  for (Index c = 0; c < rl * rv; c += 64) {
+    const Index n = std::min<Index>(64, rl * rv - c);
+    const MatrixXf diff = M.middleCols(c, n) - m.U_texel * Zm.middleCols(c, n);
+    squares += diff.cast<double>().squaredNorm();
+  }
+  m.basis = std::move(Z);
+  return squares;
 }
 
 }  // namespace
@@ -181,7 +177,8 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
     throw Error("TensorTextures: ranks and target error must not be negative");
   const bool by_error = o.target_error > 0;
   const bool texels = by_error ? o.truncate_texels : o.texel_rank > 0;
-  // One pass over D for its Grams, and ||D||^2 as a Gram's trace (summed in double).
+  // One pass over D for its Grams, and ||D||^2 as a Gram's trace (float block sums, summed in
+  // double: good to ~1e-10, measured, since rounding sums of squares is unbiased).
   const ModeGrams12 grams = mode_grams_12(D, 0, first_pass_grams(o, D.dim(kIllum), D.dim(kView)));
   const double total = energy_from_grams(grams);
   const double budget = o.target_error * o.target_error * total / (texels ? 3 : 2);  // per decomposed mode
@@ -195,30 +192,39 @@ TensorTextures decompose(const Tensor& D, const DecompositionOptions& o) {
     finish_sequential(m, st, gram_by_texel_rows(Dp, st.mode_b), o, budget);
     m.basis = mode_product(Dp, (st.views ? m.U_illum : m.U_view).transpose(), st.mode_b);
   }
-  auto error_of = [&](const Tensor& basis) { return error_from_energies(total, basis); };
-  m.relative_error = error_of(m.basis);
+  double squares = D.size() <= kDirectResidualValues || o.method == Method::Hooi
+                       ? residual_squares(D, m.basis, m.U_illum, m.U_view)
+                       : energy_residual_squares(total, m.basis, m.U_illum, m.U_view);
 
   if (o.method == Method::Hooi) {
+    // Sweeps until one improves the relative error by less than the tolerance's share (or makes it worse:
+    // then the previous sweep's model is kept), each error the residual computed directly and
+    // each Gram in double (float block sums would stall the sweeps short of HOOI's answer).
     const Index rl = m.U_illum.cols(), rv = m.U_view.cols();
-    for (int it = 0; it < o.hooi_iterations; ++it) {
+    double error = relative_error_from(squares, total);
+    for (int it = 0; it < o.hooi_iterations && !m.hooi_converged; ++it) {
+      TensorTextures next;
       {  // scoped: one partial projection alive at a time (peak memory)
         const Tensor Dv = mode_product(D, m.U_view.transpose(), kView);
-        m.U_illum = mode_basis_from_gram(mode_gram(Dv, kIllum)).U.leftCols(rl);
+        next.U_illum = mode_basis_from_gram(mode_gram_double(Dv, kIllum)).U.leftCols(rl);
       }
-      const Tensor Dl = mode_product(D, m.U_illum.transpose(), kIllum);
-      m.U_view = mode_basis_from_gram(mode_gram(Dl, kView)).U.leftCols(rv);
-      m.basis = mode_product(Dl, m.U_view.transpose(), kView);
-      const double e = error_of(m.basis);
+      const Tensor Dl = mode_product(D, next.U_illum.transpose(), kIllum);
+      next.U_view = mode_basis_from_gram(mode_gram_double(Dl, kView)).U.leftCols(rv);
+      next.basis = mode_product(Dl, next.U_view.transpose(), kView);
+      const double next_squares = residual_squares(D, next.basis, next.U_illum, next.U_view);
+      const double e = relative_error_from(next_squares, total);
+      m.hooi_converged = error - e < o.hooi_tolerance * error;
+      if (e > error) break;  // rounding has the last word: keep the better model
       m.hooi_errors.push_back(e);
-      const bool converged = m.relative_error - e < o.hooi_tolerance;
-      m.relative_error = e;
-      if (converged) break;
+      m.U_illum = std::move(next.U_illum);
+      m.U_view = std::move(next.U_view);
+      m.basis = std::move(next.basis);
+      squares = next_squares;
+      error = e;
     }
   }
-  if (texels) {
-    truncate_texel_mode(m, o.texel_rank, budget, by_error);
-    m.relative_error = error_of(m.basis);
-  }
+  if (texels) squares += truncate_texel_mode(m, o.texel_rank, budget, by_error);
+  m.relative_error = relative_error_from(squares, total);
   return m;
 }
 
@@ -252,6 +258,8 @@ TensorTextures decompose_streamed(TexelBlockSource& source, const DecompositionO
   ModeGrams12 grams{MatrixXd::Zero(which.mode1 ? L : 0, which.mode1 ? L : 0),
                     MatrixXd::Zero(which.mode2 ? V : 0, which.mode2 ? V : 0)};
   const char* first_name = which.mode1 && which.mode2 ? "both Grams" : which.mode1 ? "illumination Gram" : "view Gram";
+  MatrixXd residual = MatrixXd::Zero(1, 1);  // ||D - model||^2, summed block by block
+  const bool direct = T * L * V <= kDirectResidualValues;  // else from energies, at the end
   each_block(1, first_name, [&](Index, const Tensor& block) {
     const ModeGrams12 g = mode_grams_12(block, 0, which);
     grams.mode1 += g.mode1;
@@ -279,7 +287,11 @@ TensorTextures decompose_streamed(TexelBlockSource& source, const DecompositionO
     MatrixXd G = MatrixXd::Zero(n, n);
     each_block(2, st.views ? "illumination Gram" : "view Gram", [&](Index first, const Tensor& block) {
       const Tensor p = mode_product(block, st.U_first.transpose(), st.mode_a);
-      if (projected) projected->write(first * projected_cells, p.data(), p.size());
+      if (projected) {  // the blocks are not read again: the first projection's residual now
+        projected->write(first * projected_cells, p.data(), p.size());
+        if (direct)
+          residual(0, 0) += st.views ? residual_squares(block, p, MatrixXf(), st.U_first) : residual_squares(block, p, st.U_first, MatrixXf());
+      }
       G += gram_by_texel_rows(p, st.mode_b);
     });
     if (s.sum) s.sum(G);
@@ -310,22 +322,27 @@ TensorTextures decompose_streamed(TexelBlockSource& source, const DecompositionO
       std::vector<Index> shape = views ? std::vector<Index>{n, L, kv} : std::vector<Index>{n, kl, V};
       if (p.modes() == 0 || p.shape() != shape) p = Tensor::uninitialized(shape);
       projected->read(first * projected_cells, p.data(), p.size());
-      keep(first, mode_product(p, U_second.transpose(), second));
+      const Tensor c = mode_product(p, U_second.transpose(), second);
+      // What the second projection adds to the first's residual (orthogonal to it).
+      if (direct)
+        residual(0, 0) += views ? residual_squares(p, c, m.U_illum, MatrixXf()) : residual_squares(p, c, MatrixXf(), m.U_view);
+      keep(first, c);
       if (s.progress) s.progress(passes, passes, "projection", first + n);
     }
     projected.reset();
   } else {
     each_block(passes, "projection", [&](Index first, const Tensor& block) {
-      keep(first, illum_first ? mode_product(mode_product(block, m.U_illum.transpose(), kIllum), m.U_view.transpose(), kView)
-                              : mode_product(mode_product(block, m.U_view.transpose(), kView), m.U_illum.transpose(), kIllum));
+      const Tensor c = illum_first ? mode_product(mode_product(block, m.U_illum.transpose(), kIllum), m.U_view.transpose(), kView)
+                                   : mode_product(mode_product(block, m.U_view.transpose(), kView), m.U_illum.transpose(), kIllum);
+      if (direct) residual(0, 0) += residual_squares(block, c, m.U_illum, m.U_view);
+      keep(first, c);
     });
   }
+  if (s.sum && direct) s.sum(residual);
   if (s.gather && !s.gather(m.basis)) return m;  // another process has the whole T
-  m.relative_error = error_from_energies(total, m.basis);
-  if (texels) {
-    truncate_texel_mode(m, o.texel_rank, budget, by_error);
-    m.relative_error = error_from_energies(total, m.basis);
-  }
+  double error_squares = direct ? residual(0, 0) : energy_residual_squares(total, m.basis, m.U_illum, m.U_view);
+  if (texels) error_squares += truncate_texel_mode(m, o.texel_rank, budget, by_error);
+  m.relative_error = relative_error_from(error_squares, total);
   return m;
 }
 

@@ -34,8 +34,10 @@ struct DecompositionOptions {
   // error is then at most target_error).
   Index illum_rank = 0, view_rank = 0;
   double target_error = 0;
-  int hooi_iterations = 10;
-  double hooi_tolerance = 1e-7;  // stop when the relative error improves by less
+  int hooi_iterations = 100;     // at most this many sweeps
+  // Stop when a sweep improves the relative error by less than this fraction of it. HOOI
+  // converges linearly, often slowly: the gain still to come is many times the last sweep's.
+  double hooi_tolerance = 1e-8;
   Index texel_rank = 0;          // 0 = keep the texel mode whole (the talk's TensorTextures)
   bool truncate_texels = false;  // with target_error: truncate the texel mode too (budget / 3)
 };
@@ -51,8 +53,10 @@ struct TensorTextures {
   std::vector<double> illum_singular_values, view_singular_values;
   // Of T's texel unfolding (all R_illum R_view of them); empty when the texel mode is whole.
   std::vector<double> texel_singular_values;
-  double relative_error = 0;    // ||D - T x U_illum x U_view|| / ||D||, from the energies
-  std::vector<double> hooi_errors;  // relative error after each HOOI sweep (HOOI only)
+  // ||D - T x U_illum x U_view|| / ||D||: the residual computed directly (model/tucker_residual)
+  double relative_error = 0;
+  std::vector<double> hooi_errors;  // relative error after each HOOI sweep kept (HOOI only)
+  bool hooi_converged = false;      // HOOI: the last sweep gained less than the tolerance
 
   bool texels_truncated() const { return U_texel.size() > 0; }
   Index texels() const { return texels_truncated() ? U_texel.rows() : basis.dim(0); }

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <memory>
 #include <mutex>
+#include <optional>
 
 #include "core/error.hpp"
 #include "core/output_paths.hpp"
@@ -221,13 +222,21 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
     parallel_for_workers(grouped.size(), workers, [&](size_t g, int w) {
       const size_t i = grouped[g];
       RectifiedRecord scratch;
+      std::optional<PreparedPhoto> p;
       try {
-        const PreparedPhoto p = photo_of(*todo[i], scratch);
-        const auto t0 = std::chrono::steady_clock::now();
-        measured[i] = rectifier(w).measure(p.photo, header.camera_of(cameras[i]));
-        measure_s[i] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      } catch (const std::exception& e) {
+        p = photo_of(*todo[i], scratch);
+      } catch (const std::exception& e) {  // photo_of names its step
         measured[i].quality.reason = e.what();
+      }
+      if (p) {
+        const auto t0 = std::chrono::steady_clock::now();
+        try {
+          measured[i] = rectifier(w).measure(p->photo, header.camera_of(cameras[i]));
+        } catch (const std::exception& e) {  // the Rectifier turns what is in the photo into verdicts
+          measured[i] = RectifiedImage{};
+          measured[i].quality.reason = stage_failure("rectification", e.what());
+        }
+        measure_s[i] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       }
       measuring.advance();
     });
@@ -249,7 +258,16 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
     std::map<std::string, std::string> camera_of_view;
     for (size_t i : grouped) frames[view_of[i]].push_back(&measured[i]), camera_of_view[view_of[i]] = cameras[i];
     for (const auto& [k, f] : frames)
-      if (!views.count(k)) views.emplace(k, register_view(f, header.camera_of(camera_of_view[k]), per_worker));
+      if (!views.count(k)) {
+        ViewRegistration v;
+        try {
+          v = register_view(f, header.camera_of(camera_of_view[k]), per_worker);
+        } catch (const std::exception& e) {  // the view's frames are rejected with this, the batch goes on
+          v = ViewRegistration{};
+          v.reason = stage_failure("registration", e.what());
+        }
+        views.emplace(k, v);
+      }
   }
 
   std::mutex mutex;
@@ -264,42 +282,64 @@ BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHe
     rec.sources = in.sources;
     RectifiedImage r;
     const CameraModel* cam = header.camera_of(rec.camera);
+    // Each stage's failure is a verdict that names it (reading, then the Rectifier's own stages,
+    // the reflectance); the truth comparison's failure is recorded beside an accepted texture.
+    std::optional<PreparedPhoto> prepared;
     try {
-      const PreparedPhoto prepared = photo_of(in, rec);
-      const Image* valid = prepared.valid.empty() ? nullptr : &prepared.valid;
+      prepared = photo_of(in, rec);
+    } catch (const std::exception& e) {  // an unreadable image is a verdict, not the end of the batch
+      r.quality.reason = e.what();
+    }
+    if (prepared) {
       const auto t0 = std::chrono::steady_clock::now();
-      if (view_of[i].empty()) {
-        rec.registration = "frame";
-        r = rectifier(w).rectify(prepared.photo, cam, valid);
-      } else {
-        const ViewRegistration& v = views.at(view_of[i]);
-        rec.registration = "view";
-        r = std::move(measured[i]);
-        const bool other_size = cam && (prepared.photo.width != cam->width || prepared.photo.height != cam->height);
-        if (!v.ok) {
-          r.quality.reason += " (and its view could not be registered: " + v.reason + ")";
-        } else if (other_size) {
-          // Not the view's picture: its own verdict (the size mismatch) stands.
+      try {
+        const Image* valid = prepared->valid.empty() ? nullptr : &prepared->valid;
+        if (view_of[i].empty()) {
+          rec.registration = "frame";
+          r = rectifier(w).rectify(prepared->photo, cam, valid);
         } else {
-          if (r.quality.accepted)
-            rec.frame_deviation_px = homography_error_px(r.homography, v.homography, header.board.sample);
-          else
-            rec.frame_reason = r.quality.reason;
-          rec.view_frames = v.frames;
-          r.homography = v.homography;
-          r.pose = v.pose;
-          r.pose_rms_px = v.pose_rms_px;
-          rectifier(w).warp(r, prepared.photo, v.homography, cam, valid);
+          const ViewRegistration& v = views.at(view_of[i]);
+          rec.registration = "view";
+          r = std::move(measured[i]);
+          const bool other_size = cam && (prepared->photo.width != cam->width || prepared->photo.height != cam->height);
+          if (!v.ok) {
+            r.quality.reason += " (and its view could not be registered: " + v.reason + ")";
+          } else if (other_size) {
+            // Not the view's picture: its own verdict (the size mismatch) stands.
+          } else {
+            if (r.quality.accepted)
+              rec.frame_deviation_px = homography_error_px(r.homography, v.homography, header.board.sample);
+            else
+              rec.frame_reason = r.quality.reason;
+            rec.view_frames = v.frames;
+            r.homography = v.homography;
+            r.quality.refinement = v.refinement;  // of the homography it is warped with
+            r.pose = v.pose;
+            r.pose_rms_px = v.pose_rms_px;
+            rectifier(w).warp(r, prepared->photo, v.homography, cam, valid);
+          }
+        }
+      } catch (const std::exception& e) {  // the Rectifier turns what is in the photo into verdicts
+        r = RectifiedImage{};
+        r.quality.reason = stage_failure("rectification", e.what());
+      }
+      if (batch.radiometry && r.quality.accepted) {
+        try {
+          to_reflectance(r.texture, r.mask, header.texture, *batch.radiometry, in.context, rec.camera);
+        } catch (const std::exception& e) {
+          r.quality.accepted = false;
+          r.quality.reason = stage_failure("reflectance", e.what());
         }
       }
-      if (batch.radiometry && r.quality.accepted)
-        to_reflectance(r.texture, r.mask, header.texture, *batch.radiometry, in.context, rec.camera);
       rec.seconds = measure_s[i] + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (truth && (!r.corners.empty() || r.quality.accepted))
-        rec.truth = truth_errors(r, in, rec.camera, *truth, header, batch.radiometry != nullptr);
-    } catch (const std::exception& e) {  // an unreadable image is a verdict, not the end of the batch
-      r = RectifiedImage{};
-      r.quality.reason = e.what();
+      if (truth && (!r.corners.empty() || r.quality.accepted)) {
+        try {
+          rec.truth = truth_errors(r, in, rec.camera, *truth, header, batch.radiometry != nullptr);
+        } catch (const std::exception& e) {  // the texture stands; the record says why it was not compared
+          rec.truth = nullptr;
+          rec.truth_error = stage_failure("truth comparison", e.what());
+        }
+      }
     }
     rec.accepted = r.quality.accepted;
     rec.reason = r.quality.reason;

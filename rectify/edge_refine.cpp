@@ -6,6 +6,10 @@
 
 #include <Eigen/Dense>
 
+#include "rectify/homography.hpp"
+#include "rectify/lens_fold.hpp"
+#include "rectify/luminance.hpp"
+
 namespace btfkit::rectify {
 namespace {
 
@@ -16,36 +20,18 @@ using Eigen::Vector3d;
 float sample(const Image& g, double x, double y) {
   const int i = int(std::floor(x)), j = int(std::floor(y));
   const float tx = float(x - i), ty = float(y - j);
-  const int C = g.channels;
-  auto lum = [&](size_t k) {
-    const float* p = &g.pixels[k * size_t(C)];
-    return C >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
-  };
   const size_t k = size_t(j) * size_t(g.width) + size_t(i);
-  return (lum(k) * (1 - tx) + lum(k + 1) * tx) * (1 - ty) +
-         (lum(k + size_t(g.width)) * (1 - tx) + lum(k + size_t(g.width) + 1) * tx) * ty;
+  return (luminance_at(g, k) * (1 - tx) + luminance_at(g, k + 1) * tx) * (1 - ty) +
+         (luminance_at(g, k + size_t(g.width)) * (1 - tx) + luminance_at(g, k + size_t(g.width) + 1) * tx) * ty;
 }
 
 // Homography from tag coordinates ((-1,1), (1,1), (1,-1), (-1,-1)) to the four corners.
 Eigen::Matrix3d square_to_quad(const std::array<Vector2d, 4>& c) {
-  static const double tag[4][2] = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
-  Eigen::Matrix<double, 8, 9> A;
-  for (int k = 0; k < 4; ++k) {
-    const double u = tag[k][0], v = tag[k][1], x = c[size_t(k)].x(), y = c[size_t(k)].y();
-    A.row(2 * k) << u, v, 1, 0, 0, 0, -x * u, -x * v, -x;
-    A.row(2 * k + 1) << 0, 0, 0, u, v, 1, -y * u, -y * v, -y;
-  }
-  Eigen::JacobiSVD<Eigen::Matrix<double, 8, 9>> svd(A, Eigen::ComputeFullV);
-  const Eigen::Matrix<double, 9, 1> h = svd.matrixV().col(8);
-  Eigen::Matrix3d H;
-  H << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
-  return H;
+  static const std::vector<Vector2d> tag = {{-1, 1}, {1, 1}, {1, -1}, {-1, -1}};
+  return homography_dlt(tag, std::vector<Vector2d>(c.begin(), c.end()));
 }
 
-Vector2d apply(const Eigen::Matrix3d& H, const Vector2d& p) {
-  const Vector3d q = H * Vector3d(p.x(), p.y(), 1);
-  return q.head<2>() / q.z();
-}
+Vector2d apply(const Eigen::Matrix3d& H, const Vector2d& p) { return apply_homography(H, p); }
 
 // Fits v(s) = a + b L((s - e) / w), L the logistic function, to a profile across an edge
 // (Gauss-Newton on a, b, e, w); returns e, the edge position along the profile, if the fit is
@@ -161,15 +147,6 @@ Vector2d undistort_pixel(const CameraModel* camera, const Vector2d& px) {
   return camera->pixel_from_normalized(camera->undistort(camera->normalized_from_pixel(px)));
 }
 
-namespace {
-// undistort_pixel from `start_px`, an undistorted pixel near the answer.
-Vector2d undistort_pixel_near(const CameraModel* camera, const Vector2d& px, const Vector2d& start_px) {
-  if (!camera || camera->distortion.is_zero()) return px;
-  return camera->pixel_from_normalized(
-      camera->undistort(camera->normalized_from_pixel(px), camera->normalized_from_pixel(start_px)));
-}
-}  // namespace
-
 Vector2d distort_pixel(const CameraModel* camera, const Vector2d& px) {
   if (!camera || camera->distortion.is_zero()) return px;
   return camera->pixel_from_normalized(camera->distort(camera->normalized_from_pixel(px)));
@@ -182,6 +159,7 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
   std::array<Vector2d, 4> corners = start;
   RefinedTag out;
   std::vector<double> s, v;  // one profile: positions along the normal, values
+  const double fold = fold_radius(camera);
   for (int iteration = 0; iteration < o.iterations; ++iteration) {
     const Eigen::Matrix3d H = square_to_quad(corners);
     const bool last = iteration + 1 == o.iterations;  // edge shifts are measured on the final edges
@@ -235,12 +213,20 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
         }
         const auto edge = fit_edge(s, v, range);
         if (!edge) continue;
-        // Undistorted from the previous edge point's displacement (the lens changes slowly).
+        // Undistorted from the previous edge point's displacement (the lens changes slowly). A
+        // point the lens model cannot undistort (past its fold: rectify/lens_fold.hpp) is skipped.
         const Vector2d px = c + *edge * n;
         const Vector2d guess = edge_points.empty() ? px : edge_points.back() + (px - previous_px);
-        edge_points.push_back(undistort_pixel_near(camera, px, guess));
+        const auto undistorted = try_undistort_pixel(camera, px, guess);
+        if (!undistorted || !inside_fold(camera, fold, *undistorted)) continue;
+        std::optional<Vector2d> shifted;
+        if (last) {
+          shifted = try_undistort_pixel(camera, px + n, *undistorted + n);
+          if (!shifted || !inside_fold(camera, fold, *shifted)) continue;
+          shifted_points.push_back(*shifted);
+        }
+        edge_points.push_back(*undistorted);
         previous_px = px;
-        if (last) shifted_points.push_back(undistort_pixel_near(camera, px + n, edge_points.back() + n));
       }
       double rms = 0;
       std::vector<size_t> kept;
@@ -259,12 +245,12 @@ std::optional<RefinedTag> refine_tag_corners(const Image& grey, const std::array
     // Corner k joins edge k-1 (from corner k-1 to k) and edge k (from k to k+1).
     for (int k = 0; k < 4; ++k) {
       const auto c = intersect(lines[size_t((k + 3) % 4)], lines[size_t(k)]);
-      if (!c) return std::nullopt;
+      if (!c || !inside_fold(camera, fold, *c)) return std::nullopt;  // past the fold: distort would fold it back
       out.corners_undistorted[size_t(k)] = *c;
       out.corners[size_t(k)] = distort_pixel(camera, *c);
       if (!last) continue;
       const auto shifted = intersect(shifted_lines[size_t((k + 3) % 4)], shifted_lines[size_t(k)]);
-      if (!shifted) return std::nullopt;
+      if (!shifted || !inside_fold(camera, fold, *shifted)) return std::nullopt;
       out.edge_shift_px[size_t(k)] = distort_pixel(camera, *shifted) - out.corners[size_t(k)];
     }
     corners = out.corners;

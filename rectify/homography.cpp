@@ -30,20 +30,28 @@ Matrix3d normaliser(const std::vector<Vector2d>& p) {
   return T;
 }
 
-Vector2d apply(const Matrix3d& H, const Vector2d& p) {
+Vector2d apply(const Matrix3d& H, const Vector2d& p) { return apply_homography(H, p); }
+
+}  // namespace
+
+Vector2d apply_homography(const Matrix3d& H, const Vector2d& p) {
   const Eigen::Vector3d q = H * Eigen::Vector3d(p.x(), p.y(), 1);
   return q.head<2>() / q.z();
 }
-
-}  // namespace
 
 Matrix3d fit_homography_dlt(const std::vector<Correspondence>& c, double* condition) {
   if (c.size() < 4) throw Error("homography: needs at least 4 correspondences, got " + std::to_string(c.size()));
   std::vector<Vector2d> from, to;
   for (const auto& k : c) from.push_back(k.board_mm), to.push_back(k.pixel_undistorted);
+  return homography_dlt(from, to, condition);
+}
+
+Matrix3d homography_dlt(const std::vector<Vector2d>& from, const std::vector<Vector2d>& to, double* condition) {
+  if (from.size() < 4 || to.size() != from.size())
+    throw Error("homography: needs at least 4 point pairs, got " + std::to_string(std::min(from.size(), to.size())));
   const Matrix3d Tf = normaliser(from), Tt = normaliser(to);
-  Eigen::MatrixXd A(2 * c.size(), 9);
-  for (size_t k = 0; k < c.size(); ++k) {
+  Eigen::MatrixXd A(2 * from.size(), 9);
+  for (size_t k = 0; k < from.size(); ++k) {
     const Vector2d x = apply(Tf, from[k]), y = apply(Tt, to[k]);
     A.row(long(2 * k)) << x.x(), x.y(), 1, 0, 0, 0, -y.x() * x.x(), -y.x() * x.y(), -y.x();
     A.row(long(2 * k + 1)) << 0, 0, 0, x.x(), x.y(), 1, -y.y() * x.x(), -y.y() * x.y(), -y.y();

@@ -4,6 +4,7 @@
 // reprojection error in the (distorted) image. The board's coordinates are exact, so all the
 // error is in the image, where it is measured.
 #include <map>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -23,10 +24,17 @@ struct Correspondence {
   Eigen::Vector2d edge_shift_px = Eigen::Vector2d::Zero();
 };
 
-// Normalised DLT (Hartley): board mm -> undistorted pixels, H(2,2) = 1. `condition`, if given,
-// receives the ratio of the largest to the second-smallest singular value of the normalised
-// design matrix (large = badly conditioned, e.g. nearly collinear points).
+// Normalised DLT (Hartley) from point pairs, `to` ~ H `from`, H(2,2) = 1: the one DLT in rectify/
+// (a tag's square to its quad in the edge refinement too). `condition`, if given, receives the
+// ratio of the largest to the second-smallest singular value of the normalised design matrix
+// (large = badly conditioned, e.g. nearly collinear points). Throws btfkit::Error with fewer than
+// 4 pairs.
+Eigen::Matrix3d homography_dlt(const std::vector<Eigen::Vector2d>& from, const std::vector<Eigen::Vector2d>& to,
+                               double* condition = nullptr);
+// The same for correspondences: board mm -> undistorted pixels.
 Eigen::Matrix3d fit_homography_dlt(const std::vector<Correspondence>& c, double* condition = nullptr);
+// H applied to a point (the homogeneous division included).
+Eigen::Vector2d apply_homography(const Eigen::Matrix3d& H, const Eigen::Vector2d& p);
 
 struct RobustFit {
   Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
@@ -45,12 +53,27 @@ double reprojection_rms(const Eigen::Matrix3d& H, const CameraModel* camera,
 
 struct HomographyRefineOptions {
   double huber_sigmas = 3;  // robust loss scale, in standard deviations of each measurement
-  int max_iterations = 50;
+  int max_iterations = 50;  // passed to Ceres as it is (a negative count is refused by Ceres: the
+                            // refinement then fails and its start is kept)
 };
+
+// How a refinement went. Ceres' answer is taken only when its summary says the solution is
+// usable, its final cost is finite and no higher than its initial cost, and every parameter is
+// finite; otherwise the start (the DLT) is kept and `failure` says why (Ceres' message, or what
+// was wrong with its answer).
+struct RefineOutcome {
+  bool refined = false;
+  std::string failure;  // empty when refined
+  // For a record: "ceres", or "dlt (ceres failed: <failure>)".
+  std::string describe() const;
+};
+
 // Ceres (Levenberg-Marquardt, automatic derivatives): minimises the robust sum of squared,
-// whitened distances in the distorted image. Returns H with H(2,2) = 1.
+// whitened distances in the distorted image. Returns H with H(2,2) = 1, or H itself when the
+// refinement failed (`outcome`, if given, says which).
 Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H, const std::vector<Correspondence>& c,
-                                  const CameraModel* camera, const HomographyRefineOptions& o = {});
+                                  const CameraModel* camera, const HomographyRefineOptions& o = {},
+                                  RefineOutcome* outcome = nullptr);
 
 // refine_homography with one more unknown per tag: the signed distance by which its measured
 // border edges lie outside the true ones (px, positive outward). A tone curve that the decoding
@@ -59,9 +82,11 @@ Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H, const std::vector<Co
 // that grows or shrinks each tag about its own centre, which a homography cannot absorb, so with
 // two or more tags the shifts are separable from H. A corner's residual is
 // project(X) + shift(tag) * edge_shift_px - pixel.
+// When the refinement fails, H is the start and every tag's shift 0.
 struct EdgeShiftFit {
   Eigen::Matrix3d H = Eigen::Matrix3d::Identity();
   std::map<int, double> tag_shift_px;  // by tag id
+  RefineOutcome outcome;
 };
 EdgeShiftFit refine_homography_and_edge_shift(const Eigen::Matrix3d& H, const std::vector<Correspondence>& c,
                                               const CameraModel* camera, const HomographyRefineOptions& o = {});

@@ -2,7 +2,9 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <cmath>
 #include <map>
+#include <string>
 
 #include "core/error.hpp"
 #include "rectify/homography.hpp"
@@ -79,7 +81,28 @@ ceres::Solver::Options solver_options(int max_iterations) {
   return options;
 }
 
+// Why Ceres' answer cannot be used (empty: it can). Ceres reports most failures itself (a
+// residual it could not evaluate, options it refused); a non-finite or higher final cost, or a
+// non-finite parameter, are caught here too.
+std::string failure_of(const ceres::Solver::Summary& s, const double* parameters, int n) {
+  if (!s.IsSolutionUsable())
+    return s.message.empty() ? std::string(ceres::TerminationTypeToString(s.termination_type)) : s.message;
+  if (!std::isfinite(s.final_cost)) return "the final cost is not finite";
+  if (!(s.final_cost <= s.initial_cost)) return "the final cost is above the initial cost";
+  for (int k = 0; k < n; ++k)
+    if (!std::isfinite(parameters[k])) return "the solution is not finite";
+  return "";
+}
+
 }  // namespace
+
+std::string RefineOutcome::describe() const {
+  if (refined) return "ceres";
+  std::string s = "dlt (ceres failed: ";
+  s += failure;
+  s += ")";
+  return s;
+}
 
 CameraPose refine_pose(const CameraPose& initial, const std::vector<Correspondence>& c, const CameraModel& camera,
                        const HomographyRefineOptions& o, bool* converged) {
@@ -97,6 +120,8 @@ CameraPose refine_pose(const CameraPose& initial, const std::vector<Corresponden
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options(o.max_iterations), &problem, &summary);
   if (converged) *converged = summary.termination_type == ceres::CONVERGENCE;
+  if (const std::string failure = failure_of(summary, a, 6); !failure.empty())
+    throw Error("pose refinement: ceres failed: " + failure);
   Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R;
   ceres::AngleAxisToRotationMatrix(a, ceres::RowMajorAdapter3x3(R.data()));
   CameraPose p;
@@ -125,15 +150,27 @@ EdgeShiftFit refine(const Eigen::Matrix3d& H0, const std::vector<Correspondence>
     for (auto& [id, shift] : fit.tag_shift_px) problem.SetParameterBlockConstant(&shift);
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options(o.max_iterations), &problem, &summary);
+  std::string failure = failure_of(summary, h, 8);
+  for (const auto& [id, shift] : fit.tag_shift_px)
+    if (failure.empty() && !std::isfinite(shift)) failure = "the solution is not finite";
+  if (!failure.empty()) {  // the start is kept, with no shifts
+    fit.H = H0;
+    for (auto& [id, shift] : fit.tag_shift_px) shift = 0;
+    fit.outcome.failure = failure;
+    return fit;
+  }
   fit.H << h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], 1.0;
+  fit.outcome.refined = true;
   return fit;
 }
 
 }  // namespace
 
 Eigen::Matrix3d refine_homography(const Eigen::Matrix3d& H0, const std::vector<Correspondence>& c,
-                                  const CameraModel* camera, const HomographyRefineOptions& o) {
-  return refine(H0, c, camera, o, false).H;
+                                  const CameraModel* camera, const HomographyRefineOptions& o, RefineOutcome* outcome) {
+  EdgeShiftFit fit = refine(H0, c, camera, o, false);
+  if (outcome) *outcome = fit.outcome;
+  return fit.H;
 }
 
 EdgeShiftFit refine_homography_and_edge_shift(const Eigen::Matrix3d& H0, const std::vector<Correspondence>& c,

@@ -22,7 +22,8 @@ CameraPose pose_from_homography(const Eigen::Matrix3d& H, const Eigen::Matrix3d&
 // the robust (Huber at o.huber_sigmas, per point sigma_px) sum of squared distances between each
 // board point projected through the pose and the camera (distortion included) and its measured,
 // distorted pixel, over angle-axis rotation and translation. `converged` (if given) receives
-// whether the solver reported convergence. Throws btfkit::Error with fewer than 4 points.
+// whether the solver reported convergence. Throws btfkit::Error with fewer than 4 points, and when
+// Ceres' answer cannot be used (see RefineOutcome: not usable, a non-finite or higher cost).
 CameraPose refine_pose(const CameraPose& initial, const std::vector<Correspondence>& c,
                        const CameraModel& camera, const HomographyRefineOptions& o = {},
                        bool* converged = nullptr);

@@ -134,6 +134,7 @@ void to_json(json& j, const RectifiedRecord& r) {
        {"tags_detected", q.tags_detected},
        {"tags_used", q.tags_used},
        {"rejected_tags", rejected},
+       {"refinement", q.refinement.empty() ? json(nullptr) : json(q.refinement)},
        {"rms_dlt_px", q.rms_dlt_px},
        {"rms_px", q.rms_px},
        {"edge_shift_px", q.edge_shift_px},
@@ -165,6 +166,7 @@ void to_json(json& j, const RectifiedRecord& r) {
        {"frame_deviation_px", optional_json(r.frame_deviation_px)},
        {"frame_reason", r.frame_reason.empty() ? json(nullptr) : json(r.frame_reason)},
        {"truth", r.truth},
+       {"truth_error", r.truth_error.empty() ? json(nullptr) : json(r.truth_error)},
        {"seconds", r.seconds}};
 }
 
@@ -193,6 +195,9 @@ void from_json(const json& j, RectifiedRecord& r) {
   q.tags_used = json_field<int>(j, "tags_used", ctx);
   for (const auto& t : json_field<json>(j, "rejected_tags", ctx))
     q.rejected_tags.push_back({json_field<int>(t, "id", ctx), json_field<std::string>(t, "why", ctx)});
+  // Absent before 2026-12-25 (null: no homography fitted).
+  const json refinement = json_field_or<json>(j, "refinement", nullptr, ctx);
+  q.refinement = refinement.is_string() ? refinement.get<std::string>() : "";
   q.rms_dlt_px = json_field<double>(j, "rms_dlt_px", ctx);
   q.rms_px = json_field<double>(j, "rms_px", ctx);
   // Absent before 2026-12-17.
@@ -241,6 +246,8 @@ void from_json(const json& j, RectifiedRecord& r) {
     r.pose_rms_px = json_field_or<double>(j, "pose_rms_px", 0.0, ctx);
   }
   r.truth = json_field_or<json>(j, "truth", nullptr, ctx);
+  const json truth_error = json_field_or<json>(j, "truth_error", nullptr, ctx);
+  r.truth_error = truth_error.is_string() ? truth_error.get<std::string>() : "";
   r.seconds = json_field_or<double>(j, "seconds", 0.0, ctx);
 }
 

@@ -90,6 +90,9 @@ struct RectifiedRecord {
   double pose_rms_px = 0;  // corner RMS of the pose fit (distorted px); above rms_px when the model is off
   FrameContext context;  // from the session, when known (context.view_dir is the nominal direction)
   nlohmann::json truth;  // errors against ground truth, for simulated sessions (else null)
+  // Why the comparison with the ground truth failed (truth is then null); the verdict and the
+  // texture stand. Empty when it did not fail (or there was no truth).
+  std::string truth_error;
   // A merged bracket: the frames it was made from ([{frame, file, exposure_us, dark: [files]}]),
   // and the merge's counts (saturated, masked). Null for an image rectified as it was stored.
   nlohmann::json sources, hdr;

@@ -4,11 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <map>
-#include <set>
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
-#include "rectify/pose.hpp"
+#include "rectify/lens_fold.hpp"
 
 namespace btfkit::rectify {
 namespace {
@@ -20,48 +19,13 @@ double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
 
-double cross(const Vector2d& o, const Vector2d& a, const Vector2d& b) {
-  return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
-}
-
-// Convex hull, counter-clockwise (Andrew's monotone chain).
-std::vector<Vector2d> hull(std::vector<Vector2d> p) {
-  std::sort(p.begin(), p.end(), [](const Vector2d& a, const Vector2d& b) {
-    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
-  });
-  if (p.size() < 3) return p;
-  std::vector<Vector2d> h(2 * p.size());
-  size_t k = 0;
-  for (size_t i = 0; i < p.size(); ++i) {
-    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
-    h[k++] = p[i];
-  }
-  for (size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
-    while (k >= t && cross(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
-    h[k++] = p[i - 1];
-  }
-  h.resize(k - 1);
-  return h;
-}
-
-double area(const std::vector<Vector2d>& poly) {
-  double a = 0;
-  for (size_t i = 0; i < poly.size(); ++i) a += cross(Vector2d::Zero(), poly[i], poly[(i + 1) % poly.size()]);
-  return 0.5 * a;
-}
-
-bool inside(const std::vector<Vector2d>& ccw, const Vector2d& q) {
-  if (ccw.size() < 3) return false;
-  for (size_t i = 0; i < ccw.size(); ++i)
-    if (cross(ccw[i], ccw[(i + 1) % ccw.size()], q) < -1e-9) return false;
-  return true;
-}
-
 }  // namespace
 
-float luminance_at(const Image& photo, size_t pixel) {
-  const float* p = &photo.pixels[pixel * size_t(photo.channels)];
-  return photo.channels >= 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
+std::string stage_failure(std::string_view stage, std::string_view what) {
+  std::string s(stage);
+  s += " failed: ";
+  s += what;
+  return s;
 }
 
 GreyU8 detector_input(const Image& photo, int threads, int step) {
@@ -230,11 +194,21 @@ BoardCornerFinder::Found BoardCornerFinder::find(const Image& photo, const Camer
       continue;
     }
     std::array<Vector2d, 4> px = d.corners, px_u;
-    for (int k = 0; k < 4; ++k) px_u[size_t(k)] = undistort_pixel(cam, px[size_t(k)]);
     double sigma = 0.1;  // the detector's corners scatter by about this (docs/rectify.md)
     std::array<Vector2d, 4> shift;
     shift.fill(Vector2d::Zero());
-    if (options_.refine_corners) {
+    if (!options_.refine_corners) {
+      bool undistorted = true;
+      for (int k = 0; k < 4; ++k) {
+        const auto u = try_undistort_pixel(cam, px[size_t(k)]);
+        undistorted = undistorted && u;
+        if (u) px_u[size_t(k)] = *u;
+      }
+      if (!undistorted) {
+        out.rejected_tags.push_back({d.id, "a corner lies past the lens model's fold"});
+        continue;
+      }
+    } else {
       const auto& refined = refined_tags[i];
       if (!refined) {
         out.rejected_tags.push_back({d.id, "edges could not be measured"});
@@ -250,139 +224,6 @@ BoardCornerFinder::Found BoardCornerFinder::find(const Image& photo, const Camer
   }
   out.edges_s = seconds_since(t);
   return out;
-}
-
-Rectifier::Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options)
-    : board_(std::move(board)), camera_(std::move(camera)), frame_(frame), options_(options),
-      finder_(board_, options_) {
-  if (camera_) camera_->validate();
-  if (frame_.width() < 1 || frame_.height() < 1) throw Error("texture frame is empty");
-}
-
-RectifiedImage Rectifier::rectify(const Image& photo) { return rectify(photo, camera_ ? &*camera_ : nullptr); }
-
-RectifiedImage Rectifier::rectify(const Image& photo, const CameraModel* cam, const Image* valid) {
-  RectifiedImage out = measure(photo, cam);
-  if (out.quality.accepted) warp(out, photo, out.homography, cam, valid);
-  return out;
-}
-
-RectifiedImage Rectifier::measure(const Image& photo, const CameraModel* cam) {
-  RectifiedImage out;
-  ImageQuality& q = out.quality;
-  if (cam && !(camera_ && cam == &*camera_)) cam->validate();  // the constructor checked its own
-  if (cam && (photo.width != cam->width || photo.height != cam->height)) {
-    q.reason = "image is " + std::to_string(photo.width) + "x" + std::to_string(photo.height) +
-               " but the camera model is " + std::to_string(cam->width) + "x" +
-               std::to_string(cam->height);
-    return out;
-  }
-  BoardCornerFinder::Found found = finder_.find(photo, cam);
-  out.times.detect_s = found.detect_s;
-  q.tags_detected = found.tags_detected;
-  q.rejected_tags = std::move(found.rejected_tags);
-  const std::vector<Correspondence>& corr = found.corners;
-  auto t = Clock::now();
-  const int usable = int(corr.size() / 4);
-  auto too_few = [&](int n) {
-    q.reason = "only " + std::to_string(n) + " usable tag" + (n == 1 ? "" : "s") + " of " +
-               std::to_string(board_.tags.size()) + " (minimum " + std::to_string(options_.min_tags) + ")";
-  };
-  if (usable < std::max(options_.min_tags, 2)) {
-    too_few(usable);
-    q.tags_used = usable;
-    out.times.refine_s = found.edges_s + seconds_since(t);
-    return out;
-  }
-
-  // Homography: consensus over tags, normalised DLT, then the refinement in the image.
-  const RobustFit fit = fit_homography_robust(corr, options_.outlier_threshold_px);
-  for (int id : fit.outlier_tags) q.rejected_tags.push_back({id, "disagrees with the other tags (mis-identified?)"});
-  const std::set<int> inliers(fit.inlier_tags.begin(), fit.inlier_tags.end());
-  std::vector<Correspondence> used;
-  for (const auto& c : corr)
-    if (inliers.count(c.tag_id)) used.push_back(c);
-  q.tags_used = int(used.size() / 4);
-  if (q.tags_used < options_.min_tags) {
-    too_few(q.tags_used);
-    out.times.refine_s = found.edges_s + seconds_since(t);
-    return out;
-  }
-  Eigen::Matrix3d H = fit_homography_dlt(used, &q.condition);
-  q.rms_dlt_px = reprojection_rms(H, cam, used);
-  if (options_.refine_homography && options_.refine_corners && options_.estimate_edge_shift) {
-    // The edge shift comes out of the corners, so that the pose, the residuals and a view's
-    // registration all see corners free of it.
-    const EdgeShiftFit shifted = refine_homography_and_edge_shift(H, used, cam, options_.refine);
-    H = shifted.H;
-    for (Correspondence& c : used) {
-      c.pixel -= shifted.tag_shift_px.at(c.tag_id) * c.edge_shift_px;
-      c.pixel_undistorted = undistort_pixel(cam, c.pixel);
-    }
-    out.tag_edge_shift_px = shifted.tag_shift_px;
-    std::vector<double> shifts;
-    for (const auto& [id, shift] : shifted.tag_shift_px) shifts.push_back(shift);
-    std::sort(shifts.begin(), shifts.end());
-    q.edge_shift_px = shifts[shifts.size() / 2];
-    q.edge_shift_range_px = {shifts.front(), shifts.back()};
-  } else if (options_.refine_homography) {
-    H = refine_homography(H, used, cam, options_.refine);
-  }
-  q.rms_px = reprojection_rms(H, cam, used);
-  out.homography = H;
-  out.corners = used;
-  if (cam && options_.measure_pose) {
-    try {
-      out.pose = refine_pose(pose_from_homography(H, cam->K()), used, *cam, options_.refine);
-      out.pose_rms_px = reprojection_rms(*out.pose, *cam, used);
-    } catch (const Error&) {  // a degenerate fit: no pose, the record says so (null)
-      out.pose.reset();
-    }
-  }
-  out.times.refine_s = found.edges_s + seconds_since(t);
-
-  // Geometry of what was used: does it surround the sample, how much of the board does it span.
-  std::vector<Vector2d> used_mm, all_mm;
-  for (const auto& c : used) used_mm.push_back(c.board_mm);
-  for (const auto& tag : board_.tags) all_mm.insert(all_mm.end(), tag.corners_mm.begin(), tag.corners_mm.end());
-  const auto used_hull = hull(used_mm);
-  q.coverage = area(used_hull) / area(hull(all_mm));
-  const RectMm& s = board_.sample;
-  for (const Vector2d& corner : {Vector2d(s.x0, s.y0), Vector2d(s.x1, s.y0), Vector2d(s.x1, s.y1), Vector2d(s.x0, s.y1)})
-    if (!inside(used_hull, corner)) {
-      q.reason = "the tags used do not surround the sample (extrapolation)";
-      return out;
-    }
-  if (!(q.rms_px <= options_.max_rms_px)) {
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "corner residual %.3f px exceeds %.3f px", q.rms_px, options_.max_rms_px);
-    q.reason = buf;
-    return out;
-  }
-  q.accepted = true;  // so far: the warp decides the rest
-  return out;
-}
-
-void Rectifier::warp(RectifiedImage& out, const Image& photo, const Eigen::Matrix3d& H, const CameraModel* cam,
-                     const Image* valid) {
-  ImageQuality& q = out.quality;
-  const auto t = Clock::now();
-  WarpResult w = warp_to_texture(photo, H, cam, frame_, options_.warp, valid);
-  out.times.warp_s = seconds_since(t);
-  q.valid_fraction = w.valid_fraction;
-  q.clipped_texels = w.clipped_texels;
-  if (w.inside_fraction < options_.min_inside_fraction) {
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "only %.0f%% of the texture is inside the photo (minimum %.0f%%)",
-                  100 * w.inside_fraction, 100 * options_.min_inside_fraction);
-    q.reason = buf;
-    q.accepted = false;
-    return;
-  }
-  out.texture = std::move(w.texture);
-  out.mask = std::move(w.mask);
-  q.reason.clear();
-  q.accepted = true;
 }
 
 }  // namespace btfkit::rectify

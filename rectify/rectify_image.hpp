@@ -5,6 +5,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -15,6 +16,7 @@
 #include "core/texture_frame.hpp"
 #include "rectify/edge_refine.hpp"
 #include "rectify/homography.hpp"
+#include "rectify/luminance.hpp"
 #include "rectify/tag_detector.hpp"
 #include "rectify/warp.hpp"
 
@@ -48,7 +50,11 @@ struct TagNote {
 
 struct ImageQuality {
   bool accepted = false;
-  std::string reason;               // for a rejection; empty when accepted
+  std::string reason;               // for a rejection; empty when accepted. A stage that failed
+                                    // says which: stage_failure below
+  // How the homography was refined: "ceres"; "dlt" (no refinement asked); "dlt (ceres failed:
+  // <why>)" or "dlt (refinement failed: <why>)", the DLT kept. Empty: no homography was fitted.
+  std::string refinement;
   int tags_detected = 0;
   int tags_used = 0;
   std::vector<TagNote> rejected_tags;
@@ -115,7 +121,9 @@ class BoardCornerFinder {
 class Rectifier {
  public:
   Rectifier(Board board, std::optional<CameraModel> camera, TextureFrame frame, RectifyOptions options);
-  // Never throws for what is in the photo: problems become a rejected verdict with its reason.
+  // Never throws for what is in the photo: problems become a rejected verdict with its reason, a
+  // failed stage named by it ("detection failed: …", "homography failed: …", "warp failed: …").
+  // A failed refinement keeps the DLT (quality.refinement says why), a failed pose leaves none.
   RectifiedImage rectify(const Image& photo);
   // The same for a photo taken by another camera of the rig: `camera` (may be null: no lens model)
   // instead of the one given at construction. `valid`: the photo's own pixel validity, for a
@@ -138,11 +146,13 @@ class Rectifier {
   BoardCornerFinder finder_;
 };
 
+// The reason of a stage that failed: "<stage> failed: <what>".
+std::string stage_failure(std::string_view stage, std::string_view what);
+
 // The smallest photo side, in pixels, that tags are looked for in (a tag needs 10+ pixels across).
 constexpr int kMinPhotoSide = 32;
 
-// Linear luminance (Rec. 709 weights) of pixel k of an RGB (or grey) image.
-float luminance_at(const Image& photo, size_t pixel);
+// luminance_at(photo, pixel): rectify/luminance.hpp.
 // The detector's 8-bit input: linear luminance scaled so the 99.9th percentile maps to 255 (no
 // tone curve: a blurred edge keeps its midpoint where the linear image has it), taking every
 // `step`-th pixel of every `step`-th row. Pixel (i, j) of the result is pixel (step i, step j).

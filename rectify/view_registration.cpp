@@ -21,7 +21,12 @@ ViewRegistration register_view(const std::vector<const RectifiedImage*>& frames,
     return v;
   }
   Eigen::Matrix3d H = fit_homography_dlt(all);
-  if (options.refine_homography) H = refine_homography(H, all, camera, options.refine);
+  v.refinement = "dlt";
+  if (options.refine_homography) {
+    RefineOutcome outcome;
+    H = refine_homography(H, all, camera, options.refine, &outcome);  // the DLT when it fails
+    v.refinement = outcome.describe();
+  }
   v.homography = H;
   v.rms_px = reprojection_rms(H, camera, all);
   if (camera && options.measure_pose) {

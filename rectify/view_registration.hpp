@@ -20,6 +20,7 @@ struct ViewRegistration {
   Eigen::Matrix3d homography = Eigen::Matrix3d::Identity();  // board mm -> undistorted px
   int frames = 0, corners = 0;  // measured frames it was fitted to, and their corners
   double rms_px = 0;            // of those corners about it (distorted px)
+  std::string refinement;       // as ImageQuality::refinement: "ceres", "dlt", "dlt (ceres failed: …)"
   std::optional<CameraPose> pose;  // with a camera model
   double pose_rms_px = 0;
 };

@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <utility>
 #include <vector>
 
 #include "core/error.hpp"
 #include "core/parallel.hpp"
 #include "rectify/edge_refine.hpp"
+#include "rectify/lens_fold.hpp"
 
 namespace btfkit::rectify {
 namespace {
@@ -108,13 +110,18 @@ WarpResult warp_to_texture(const Image& photo, const Eigen::Matrix3d& H, const C
   if (photo_valid && (photo_valid->width != photo.width || photo_valid->height != photo.height || photo_valid->channels != 1))
     throw Error("warp: the validity image must be 1-channel and of the photo's size");
   const int W = frame.width(), Ht = frame.height(), C = photo.channels;
-  // Distorted pixel position of every texel corner: (W + 1) x (Ht + 1).
+  // Distorted pixel position of every texel corner: (W + 1) x (Ht + 1). A corner past the lens
+  // model's fold (rectify/lens_fold.hpp) has no true image, only one folded back onto pixels that
+  // show other points: it is put at -infinity, outside the photo, so its texels are masked.
+  const double fold = fold_radius(camera);
+  const Eigen::Vector2d nowhere = Eigen::Vector2d::Constant(-std::numeric_limits<double>::infinity());
   std::vector<Eigen::Vector2d> corner(size_t(W + 1) * size_t(Ht + 1));
   parallel_for(size_t(Ht + 1), o.threads, [&](size_t r) {
     for (int c = 0; c <= W; ++c) {
       const Eigen::Vector2d mm = frame.mm_from_texel(c - 0.5, double(r) - 0.5);
       const Eigen::Vector3d u = H * Eigen::Vector3d(mm.x(), mm.y(), 1);
-      corner[r * size_t(W + 1) + size_t(c)] = distort_pixel(camera, u.head<2>() / u.z());
+      const Eigen::Vector2d undistorted = u.head<2>() / u.z();
+      corner[r * size_t(W + 1) + size_t(c)] = inside_fold(camera, fold, undistorted) ? distort_pixel(camera, undistorted) : nowhere;
     }
   });
   WarpResult out;

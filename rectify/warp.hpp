@@ -23,9 +23,11 @@ struct WarpOptions {
 
 struct WarpResult {
   Image texture;           // photo channels, linear float
-  Image mask;              // 1 channel: 1 valid, 0 where the footprint left the photo or clipped
+  Image mask;              // 1 channel: 1 valid, 0 where the footprint left the photo, lies past
+                           // the lens model's fold (rectify/lens_fold.hpp), or was clipped
   double valid_fraction = 0;   // texels marked valid
-  double inside_fraction = 0;  // texels whose footprint lies inside the photo (valid or clipped)
+  double inside_fraction = 0;  // texels whose footprint lies inside the photo (valid or clipped;
+                               // past the fold is not inside)
   long clipped_texels = 0;     // inside, but invalid because the photo was saturated there
 };
 

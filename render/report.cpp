@@ -145,23 +145,28 @@ std::string summary_words(const ReportInputs& in, const model::Evaluation& e) {
 }
 
 std::string numbers_table(const model::Evaluation& e) {
-  auto row = [](const std::string& what, double rmse, double psnr, const std::string& note) {
+  // Filled values (cells without an image, masked texels) are never scored: each row says what
+  // share of its values they were.
+  auto row = [](const std::string& what, double rmse, double psnr, const std::string& note, const model::Coverage* c) {
     return "<tr><td>" + html(what) + "</td><td>" + fmt("%.5g", rmse) + "</td><td>" + fmt("%.2f", psnr) + "</td><td>" +
-           html(note) + "</td></tr>\n";
+           (c ? fmt("%.3g", 100.0 * c->filled_fraction) + "%" : std::string()) + "</td><td>" + html(note) + "</td></tr>\n";
   };
-  std::string h = "<table class=\"numbers\"><tr><th></th><th>RMSE</th><th>PSNR (dB)</th><th></th></tr>\n";
+  std::string h =
+      "<table class=\"numbers\"><tr><th></th><th>RMSE</th><th>PSNR (dB)</th><th>filled, not scored</th><th></th></tr>\n";
   h += row("TensorTextures, the measured images", e.tensortextures.rmse, e.tensortextures.psnr_db,
-           std::to_string(e.tensortextures.storage_floats) + " floats");
-  h += row("PCA at the same storage", e.pca.rmse, e.pca.psnr_db, std::to_string(e.pca.components) + " components");
+           std::to_string(e.tensortextures.storage_floats) + " floats", &e.tensortextures.coverage);
+  h += row("PCA at the same storage", e.pca.rmse, e.pca.psnr_db, std::to_string(e.pca.components) + " components",
+           &e.tensortextures.coverage);
   if (!e.held_out_lights.slices.empty())
     h += row("held-out lights", e.held_out_lights.rmse, e.held_out_lights.psnr_db,
-             std::to_string(e.held_out_lights.slices.size()) + " left out, one at a time");
+             std::to_string(e.held_out_lights.slices.size()) + " left out, one at a time", &e.held_out_lights.coverage);
   if (!e.held_out_views.slices.empty())
     h += row("held-out views", e.held_out_views.rmse, e.held_out_views.psnr_db,
-             std::to_string(e.held_out_views.slices.size()) + " left out, one at a time");
+             std::to_string(e.held_out_views.slices.size()) + " left out, one at a time", &e.held_out_views.coverage);
   if (e.novel) {
-    h += row("new directions", e.novel->rmse, e.novel->psnr_db, std::to_string(e.novel->images) + " images");
-    h += row("new directions, nearest sampled pair", e.novel->nearest_rmse, e.novel->nearest_psnr_db, "for comparison");
+    h += row("new directions", e.novel->rmse, e.novel->psnr_db, std::to_string(e.novel->images) + " images", &e.novel->coverage);
+    h += row("new directions, nearest sampled pair", e.novel->nearest_rmse, e.novel->nearest_psnr_db, "for comparison",
+             &e.novel->coverage);
   }
   return h + "</table>\n";
 }

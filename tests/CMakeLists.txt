@@ -41,7 +41,8 @@ foreach(device_test IN ITEMS
   add_test(NAME "acquisition: ${device_test}" COMMAND test_acquisition "${device_test}")
   set_tests_properties("acquisition: ${device_test}" PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
-btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_core nlohmann_json::nlohmann_json)
+# btfkit_model: the CLI tests recompute what the command prints from the files it wrote.
+btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_model btfkit_core nlohmann_json::nlohmann_json)
 # Opt-in: the demo's report page in Chromium (tests/cli/test_report.cpp), a skip unless
 # BTFKIT_REPORT_PAGE names it.
 add_test(NAME "cli: the demo's report page loads in Chromium (set BTFKIT_REPORT_PAGE to run)"

@@ -12,14 +12,24 @@
 //  - mmap returns real memory at the offsets QUERYBUF reports; MAP_SHARED is required.
 //  - Simulated time: nothing happens by itself. The clock advances only in advance_ns() and in
 //    poll() (which jumps to the next frame completion, or by the whole timeout), so tests are
-//    fast and exact. Frame k starts at stream start + k * interval (whole microseconds, as buffer
-//    timestamps are), completes one interval later, and is stamped with its start
-//    (V4L2_BUF_FLAG_TSTAMP_SRC_SOE, CLOCK_MONOTONIC). A frame that completes while no buffer is
-//    queued is lost but still consumes a sequence number (as uvcvideo does).
+//    fast and exact. Frame k's slot starts at stream start + k * interval (whole microseconds, as
+//    buffer timestamps are) and the frame completes one interval later. By default the frame is
+//    exposed over its whole slot; with `rolling_readout_ns` >= 0 it is a rolling shutter: rows are
+//    read out over the last rolling_readout_ns before completion, each exposed for the exposure
+//    control's time before it is read, so the first row's exposure starts readout + exposure
+//    before completion (possibly before the slot: exposure overlaps the previous readout).
+//    Buffers carry `timestamp_flags` (CLOCK_MONOTONIC and the timestamp source) as the kernel
+//    sets them, and the stamp follows the source: V4L2_BUF_FLAG_TSTAMP_SRC_SOE stamps the start
+//    of the first row's exposure, V4L2_BUF_FLAG_TSTAMP_SRC_EOF the completion (end of frame).
+//    A frame that completes while no buffer is queued is lost but still consumes a sequence
+//    number (as uvcvideo does).
+//  - Controls take effect with the latency of a real sensor: exposure and gain written at time t
+//    apply to frames whose slot starts at or after t + exposure_delay_frames intervals.
 //  - Integer controls are clamped to their range and step; menus out of range -> ERANGE; the
 //    absolute exposure is inactive (EACCES) unless auto exposure is V4L2_EXPOSURE_MANUAL.
-//  - Frame contents show the scene: by default every luma byte is the scene value (0-255) and,
-//    for GREY, byte 1 holds the exposure control value (low 8 bits) and byte 2 the gain value.
+//  - Frame contents show the scene: by default every luma byte is the scene value (0-255) at the
+//    start of the frame's exposure and, for GREY, byte 1 holds the exposure control value (low 8
+//    bits), byte 2 the gain value and the last byte the scene at the end of the exposure.
 //
 // Fault injection: the camera pipeline delays the scene or the exposure by N frames, a stale
 // frame (timestamp before a change) is completed at once, the next N frames are dropped
@@ -40,6 +50,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <span>
 #include <string>
@@ -78,6 +89,9 @@ struct FakeDeviceConfig {
   bool timeperframe = true;  // G_PARM/S_PARM supported
   std::uint32_t min_buffers = 2, max_buffers = 8;
   std::uint32_t timestamp_flags = V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC | V4L2_BUF_FLAG_TSTAMP_SRC_SOE;
+  // < 0: each frame is exposed over its whole slot. >= 0: a rolling shutter reading its rows out
+  // over this many ns before the frame completes (see the file comment).
+  std::int64_t rolling_readout_ns = -1;
   std::map<std::uint32_t, FakeControl> controls = {
       {V4L2_CID_BRIGHTNESS, {"Brightness", V4L2_CTRL_TYPE_INTEGER, -64, 64, 1, 0, 0, 0}},
       {V4L2_CID_AUTO_WHITE_BALANCE, {"White Balance, Automatic", V4L2_CTRL_TYPE_BOOLEAN, 0, 1, 1, 1, 0, 1}},
@@ -91,7 +105,8 @@ struct FakeDeviceConfig {
 
 struct FakeFrameInfo {
   std::uint32_t fourcc = 0, width = 0, height = 0, bytes_per_line = 0, sequence = 0;
-  int scene = 0;
+  int scene = 0;       // the scene at the start of the frame's exposure (its first row)
+  int scene_last = 0;  // the scene at the end of its exposure (the last row)
   std::int32_t exposure = 0, gain = 0;  // control values the frame was exposed with
 };
 using FakeFrameWriter = std::function<void(const FakeFrameInfo&, std::span<std::uint8_t>)>;
@@ -106,6 +121,8 @@ inline void default_frame_writer(const FakeFrameInfo& info, std::span<std::uint8
   if (info.fourcc == V4L2_PIX_FMT_GREY && bytes.size() >= 3) {
     bytes[1] = std::uint8_t(info.exposure & 0xff);
     bytes[2] = std::uint8_t(info.gain & 0xff);
+    // The last pixel shows what the last row saw (a rolling shutter's rows see different times).
+    if (bytes.size() >= 4) bytes[bytes.size() - 1] = std::uint8_t(info.scene_last);
   }
 }
 
@@ -134,7 +151,7 @@ class FakeV4l2Device {
   // the scene of that time (a frame the device held back). Takes the next sequence number.
   bool inject_stale_frame(std::int64_t timestamp_ns) {
     if (!streaming_ || queued_.empty()) return false;
-    deliver(timestamp_ns, next_sequence_++, 0);
+    deliver(timestamp_ns, next_sequence_++, 0, timestamp_ns);
     return true;
   }
   void drop_next_frames(int n) { drop_next_ += n; }        // sequence gap
@@ -619,7 +636,10 @@ class FakeV4l2Device {
       deliver(start, sequence, flags);
     }
   }
-  void deliver(std::int64_t start_ns, std::uint32_t sequence, std::uint32_t flags) {
+  // Completes the frame of the slot starting at `slot_ns` into the first queued buffer.
+  // `injected_stamp`: a held-back frame, exposed at and stamped with that time.
+  void deliver(std::int64_t slot_ns, std::uint32_t sequence, std::uint32_t flags,
+               std::optional<std::int64_t> injected_stamp = std::nullopt) {
     Buffer& b = *buffers_[queued_.front()];
     queued_.pop_front();
     const std::int64_t period = frame_interval_ns();
@@ -629,14 +649,22 @@ class FakeV4l2Device {
     info.height = format_.height;
     info.bytes_per_line = format_.bytesperline;
     info.sequence = sequence;
-    info.scene = scene_at(start_ns - scene_delay_frames_ * period);
-    const std::int64_t exposure_time = start_ns - exposure_delay_frames_ * period;
-    info.exposure = value_at(exposure_history_, exposure_time, initial_control(V4L2_CID_EXPOSURE_ABSOLUTE));
-    info.gain = value_at(gain_history_, exposure_time, initial_control(V4L2_CID_GAIN));
+    // Controls are latched at the slot's start (minus the pipeline's latency).
+    const std::int64_t latched_at = slot_ns - exposure_delay_frames_ * period;
+    info.exposure = value_at(exposure_history_, latched_at, initial_control(V4L2_CID_EXPOSURE_ABSOLUTE));
+    info.gain = value_at(gain_history_, latched_at, initial_control(V4L2_CID_GAIN));
+    // The exposure of the first row begins at `begin`, that of the last row ends at `end`.
+    std::int64_t begin = slot_ns, end = slot_ns + period;
+    if (!injected_stamp && config_.rolling_readout_ns >= 0)
+      begin = end - config_.rolling_readout_ns - std::int64_t(info.exposure) * 100'000;
+    info.scene = scene_at(begin - scene_delay_frames_ * period);
+    info.scene_last = config_.rolling_readout_ns >= 0 ? scene_at(end - 1 - scene_delay_frames_ * period) : info.scene;
     writer_(info, std::span<std::uint8_t>(b.memory.data(), format_.sizeimage));
     b.bytesused = format_.sizeimage;
     b.sequence = sequence;
-    b.timestamp_ns = start_ns;
+    const bool start_of_exposure =
+        (config_.timestamp_flags & V4L2_BUF_FLAG_TSTAMP_SRC_MASK) == V4L2_BUF_FLAG_TSTAMP_SRC_SOE;
+    b.timestamp_ns = injected_stamp ? *injected_stamp : start_of_exposure ? begin : end;
     b.flags = flags;
     b.state = Buffer::State::Done;
     done_.push_back(b.index);
@@ -707,6 +735,12 @@ class FakeV4l2 : public acquisition::V4l2Syscalls {
       if (device->munmap(addr)) return 0;
     errno = EINVAL;
     return -1;
+  }
+  // The devices' simulated CLOCK_MONOTONIC (they start equal; the latest one if they drifted apart).
+  std::int64_t monotonic_ns() override {
+    std::int64_t now = 0;
+    for (const auto& [path, device] : devices_) now = std::max(now, device->now_ns());
+    return now;
   }
   int poll(pollfd* fds, nfds_t nfds, int timeout_ms) override {
     if (nfds != 1) {  // the camera polls one descriptor

@@ -1,10 +1,13 @@
 // The capture session against small in-process devices: schedule order, freshness requests,
 // the background writer's back-pressure and errors, and the dome off on every way out.
+#include <fstream>
 #include <map>
 
 #include <catch2/catch.hpp>
+#include <nlohmann/json.hpp>
 
 #include "acquisition/capture_session.hpp"
+#include "acquisition/rig_file.hpp"
 #include "core/session.hpp"
 #include "support/temp_dir.hpp"
 
@@ -190,4 +193,38 @@ TEST_CASE("capture session: dark frames only, on a rig without a dome", "[acquis
   CHECK(s.captured == 3);
   CHECK(s.lit_at_end == -1);
   for (const auto& r : read_session(dir / "s").frames) CHECK(r.light == -1);
+}
+
+TEST_CASE("capture session: the LED names of a rig's .lp file are the session's light labels", "[acquisition][capture][rig]") {
+  test::TempDir dir("capture-lp");
+  std::ofstream(dir / "dome.lp") << "2\nring30_north 0 0.5 0.866025\nzenith 0 0 1\n";
+  const std::string rigs = std::string(BTFKIT_SOURCE_DIR) + "/examples/rigs/";
+  std::ofstream(dir / "rig.json") << R"({"name": "lp names",
+    "cameras": [{"v4l2": {"pixel_format": "GREY"}, "model": {"width": 4, "height": 2, "fx": 10, "fy": 10, "cx": 1.5,
+                 "cy": 0.5, "distortion": {"k1": 0, "k2": 0, "k3": 0, "p1": 0, "p2": 0}}}],
+    "dome": {"gpio": {"leds": [4, 5]}, "lp_file": "dome.lp", "radius_mm": 300},
+    "board_file": ")" << rigs << R"(board.json", "plan": {"exposures_us": [1000]}})";
+  const RigFile rig = read_rig_file(dir / "rig.json");
+  RecordingDome dome;
+  dome.n = 2;
+  ScriptedCamera cam(dome);
+  CaptureOptions o;
+  o.progress.enabled = false;
+  const CapturePlan plan = real_rig_plan(rig);
+  const auto s = run_capture({{&cam}, &dome, nullptr}, real_rig_header(rig), *rig.board, plan, dir / "s", o);
+  CHECK(s.captured == 2);
+  const Session session = read_session(dir / "s");
+  REQUIRE(session.header.lights.size() == 2);
+  CHECK(session.header.lights[0].label == "ring30_north");
+  CHECK(session.header.lights[1].label == "zenith");
+  CHECK((session.header.lights[1].position_mm - Eigen::Vector3d(0, 0, 300)).norm() < 1e-9);
+
+  // A session written before lights had labels still loads, with empty labels.
+  auto j = nlohmann::json::parse(std::ifstream(dir / "s" / "session.json"));
+  for (auto& light : j["lights"]) light.erase("label");
+  std::ofstream(dir / "s" / "session.json") << j.dump(2);
+  const Session old = read_session(dir / "s");
+  REQUIRE(old.header.lights.size() == 2);
+  CHECK(old.header.lights[0].label.empty());
+  CHECK((old.header.lights[0].position_mm - Eigen::Vector3d(0, 150, 300 * 0.866025)).norm() < 1e-3);
 }

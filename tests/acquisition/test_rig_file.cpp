@@ -48,6 +48,8 @@ TEST_CASE("rig files: the example real rig, its plan and its views", "[acquisiti
   REQUIRE(r.dome->leds_mm.size() == 8);  // from dome8.lp, times the radius
   CHECK(r.dome->leds_mm[1].x() == Approx(150).epsilon(1e-5));
   CHECK(r.dome->leds_mm[1].z() == Approx(300 * std::cos(deg_to_rad(30))).epsilon(1e-5));
+  // The session's light labels are the .lp file's names, in its order.
+  CHECK(r.dome->led_labels == std::vector<std::string>{"N30", "E30", "S30", "W30", "N60", "E60", "S60", "W60"});
   CHECK(r.turntable);
   REQUIRE(r.board);
   const CapturePlan p = real_rig_plan(r);
@@ -55,6 +57,10 @@ TEST_CASE("rig files: the example real rig, its plan and its views", "[acquisiti
   CHECK(p.frame_count() == 4 * 3 * (1 + 8));
   const SessionHeader h = real_rig_header(r);
   CHECK(h.planned_frames == p.frame_count());
+  REQUIRE(h.lights.size() == 8);
+  CHECK(h.lights[0].label == "N30");
+  CHECK(h.lights[7].label == "W60");
+  CHECK((h.lights[7].position_mm - Eigen::Vector3d(-300 * 0.866025, 0, 150)).norm() < 1e-3);  // the .lp direction, normalised
   REQUIRE(h.views.size() == 4);
   // The camera at theta 30, phi 0; the sample turned by 90 degrees sees it at phi -90.
   const Spherical v = spherical_from_direction(h.views[1].pose.centre().normalized());
@@ -132,4 +138,23 @@ TEST_CASE("rig files: a dome's LEDs from lights.json (btfkit calibrate lights), 
   CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"lights_file": "gap.json"})")), Contains("led 5 is not in 0..1"));
   std::ofstream(dir / "other.json") << R"({"format": "btfkit-model"})";
   CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"lights_file": "other.json"})")), Contains("is not a btfkit-lights file"));
+}
+
+TEST_CASE("rig files: unnamed LEDs are labelled ledN and camera trigger or strobe lines are refused", "[acquisition][rig]") {
+  test::TempDir dir("rig-gpio");
+  const auto rig_with = [&](const std::string& dome) {
+    std::ofstream(dir / "rig.json") << R"({"cameras": [{"model_file": ")" << (kRigs / "uvc-camera.json").string()
+                                    << R"("}], "plan": {"exposures_us": [1000]}, "board_file": ")"
+                                    << (kRigs / "board.json").string() << R"(", "dome": )" << dome << "}";
+    return dir / "rig.json";
+  };
+  const RigFile r = read_rig_file(rig_with(R"({"gpio": {"leds": [4, 5]}, "leds_mm": [[0, 0, 300], [100, 0, 280]]})"));
+  CHECK(r.dome->led_labels == std::vector<std::string>{"led0", "led1"});
+  CHECK(real_rig_header(r).lights[1].label == "led1");
+
+  const std::string leds = R"("leds": [4], )";
+  CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"gpio": {)" + leds + R"("trigger": {"line": 22}}, "leds_mm": [[0, 0, 300]]})")),
+                    Contains((dir / "rig.json").string()) && Contains("dome.gpio.trigger: camera trigger lines are not supported"));
+  CHECK_THROWS_WITH(read_rig_file(rig_with(R"({"gpio": {)" + leds + R"("strobe": {"line": 23}}, "leds_mm": [[0, 0, 300]]})")),
+                    Contains((dir / "rig.json").string()) && Contains("dome.gpio.strobe: camera strobe lines are not supported"));
 }

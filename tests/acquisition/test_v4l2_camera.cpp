@@ -320,6 +320,8 @@ TEST_CASE("skip_frames covers an exposure or a scene that the camera applies fra
   auto& dev = rig.device;
   auto options = grey_options();
   SECTION("without skipping, the late exposure shows (the trap is real)") {
+    // (With control_latency_frames 2 the camera waits it out and records the right exposure:
+    // test_v4l2_timestamps.cpp.)
     V4l2Camera camera(options, rig.kernel);
     dev.set_exposure_delay_frames(2);
     dev.advance_ns(5 * kPeriodNs);  // 10 ms has been in effect for a while

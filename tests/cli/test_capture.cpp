@@ -124,12 +124,21 @@ TEST_CASE("capture, devices and dome: errors are one line and write nothing", "[
   std::tie(code, err) = run({"dome", "off", "--rig", (dir / "sim.json").string()});
   CHECK(code == 1);
   CHECK_THAT(err, Contains("a simulated rig has no dome lines"));
-  // A real rig on a machine without its GPIO chip names the chip.
-  std::tie(code, err) = run({"dome", "test", "--rig", std::string(BTFKIT_SOURCE_DIR) + "/examples/rigs/uvc-gpio-dome.json"});
-  if (!fs::exists("/dev/gpiochip0")) {
-    CHECK(code == 1);
-    CHECK_THAT(err, Contains("GPIO chip \"gpiochip0\""));
-  }
+  // A real rig whose GPIO chip is missing names the chip. The example rig is pointed at a chip no
+  // machine has, so that on one with /dev/gpiochip0 no test switches real lines (tests touch
+  // hardware only when an environment variable names the device: tests/support/hardware_skip.hpp).
+  const fs::path rigs = fs::path(BTFKIT_SOURCE_DIR) / "examples" / "rigs";
+  auto real_rig = nlohmann::json::parse(std::ifstream(rigs / "uvc-gpio-dome.json"));
+  const std::string no_chip = "btfkit-test-no-such-gpiochip";
+  real_rig["dome"]["gpio"]["chip"] = no_chip;
+  real_rig["turntable"]["gpio"]["chip"] = no_chip;
+  real_rig["cameras"][0]["model_file"] = (rigs / "uvc-camera.json").string();
+  real_rig["dome"]["lp_file"] = (rigs / "dome8.lp").string();
+  real_rig["board_file"] = (rigs / "board.json").string();
+  std::ofstream(dir / "real.json") << real_rig.dump(2);
+  std::tie(code, err) = run({"dome", "test", "--rig", (dir / "real.json").string()});
+  CHECK(code == 1);
+  CHECK_THAT(err, Contains("GPIO chip \"" + no_chip + "\""));
   std::tie(code, err) = run({"devices", "--json"});
   CHECK(code == 0);
   const auto j = nlohmann::json::parse(btfkit::test::slurp(dir / "out.txt"));

@@ -1,5 +1,7 @@
 // The btfkit command as a user meets it: help, one-line errors, exit codes, and nothing damaged
-// by a command that fails.
+// by a command that fails. What build, eval and synth print or write is recomputed here from the
+// files they wrote (the model file, the rectified textures and masks, read back), to a tight
+// tolerance.
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -7,7 +9,11 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "core/direction.hpp"
 #include "core/image.hpp"
+#include "model/model_file.hpp"
+#include "model/synthesis.hpp"
+#include "model/tensortextures.hpp"
 #include "support/run_btfkit.hpp"
 #include "support/synthesis_gap.hpp"
 #include "support/temp_dir.hpp"
@@ -165,6 +171,97 @@ std::string rectified_capture() {
   return (data.path / "r").string();
 }
 
+// A rectified set's accepted textures and masks, read here with the image reader only (not the
+// model's data assembly), on the (light, view) grid of its records: the independent truth the
+// CLI's figures are recomputed against.
+struct MeasuredSet {
+  int lights = 0, views = 0;
+  size_t values = 0;                         // per texture: height x width x channels, image order
+  std::vector<std::vector<float>> texture;   // per cell light + lights * view; empty: no image
+  std::vector<std::vector<char>> valid;      // per cell and value: the mask said valid
+  size_t cell(long light, long view) const { return size_t(light + long(lights) * view); }
+};
+
+MeasuredSet read_measured(const fs::path& set, int lights, int views) {
+  MeasuredSet m;
+  m.lights = lights;
+  m.views = views;
+  m.texture.resize(size_t(lights * views));
+  m.valid.resize(size_t(lights * views));
+  std::ifstream records(set / "records.jsonl");
+  for (std::string line; std::getline(records, line);) {
+    const auto r = nlohmann::json::parse(line);
+    if (r["verdict"] != "accepted") continue;
+    const btfkit::Image tex = btfkit::load_image(set / r["texture"].get<std::string>());
+    const btfkit::Image mask = btfkit::load_image(set / r["mask"].get<std::string>());
+    REQUIRE(mask.width == tex.width);
+    REQUIRE(mask.height == tex.height);
+    const size_t c = m.cell(r["light"].get<long>(), r["view"].get<long>());
+    REQUIRE(m.texture.at(c).empty());
+    m.values = tex.pixels.size();
+    m.texture[c] = tex.pixels;
+    m.valid[c].resize(tex.pixels.size());
+    for (size_t k = 0; k < tex.pixels.size(); ++k)
+      m.valid[c][k] = mask.pixels[(k / size_t(tex.channels)) * size_t(mask.channels)] > 0.5f;
+  }
+  return m;
+}
+
+struct Figures {
+  double relative_error = 0;  // ||D - R|| / ||D||, D with its holes filled (docs: each value's mean)
+  double rmse = 0;            // over the measured values
+  long measured = 0, filled = 0;
+};
+
+// The model's reconstruction against the measured set, computed here. D's holes (masked values,
+// cells without an image) are filled as docs/formats.md and model/btf_data.hpp say: with that
+// value's mean over the images where it is valid, 0 where it never is.
+Figures figures(const btfkit::model::Tensor& R, const MeasuredSet& m) {
+  REQUIRE(R.dim(0) == btfkit::model::Index(m.values));
+  REQUIRE(R.dim(1) == m.lights);
+  REQUIRE(R.dim(2) == m.views);
+  Figures f;
+  double residual = 0, total = 0, measured_squares = 0;
+  for (size_t t = 0; t < m.values; ++t) {
+    double sum = 0;
+    long n = 0;
+    for (size_t c = 0; c < m.texture.size(); ++c)
+      if (!m.texture[c].empty() && m.valid[c][t]) sum += m.texture[c][t], ++n;
+    const double mean = n > 0 ? sum / double(n) : 0.0;
+    for (size_t c = 0; c < m.texture.size(); ++c) {
+      const bool measured = !m.texture[c].empty() && m.valid[c][t];
+      const double d = measured ? double(m.texture[c][t]) : mean;
+      const double r = R.data()[t + m.values * c];
+      residual += (r - d) * (r - d);
+      total += d * d;
+      if (measured) measured_squares += (r - d) * (r - d), ++f.measured;
+      else ++f.filled;
+    }
+  }
+  f.relative_error = std::sqrt(residual / total);
+  f.rmse = std::sqrt(measured_squares / double(f.measured));
+  return f;
+}
+
+// Largest absolute difference between an image and values in the same order, and the peak.
+std::pair<double, double> max_difference(const btfkit::Image& image, const std::vector<float>& values) {
+  REQUIRE(image.pixels.size() == values.size());
+  double worst = 0, peak = 0;
+  for (size_t k = 0; k < values.size(); ++k) {
+    worst = std::max(worst, double(std::abs(image.pixels[k] - values[k])));
+    peak = std::max(peak, double(std::abs(values[k])));
+  }
+  return {worst, peak};
+}
+
+// "theta,phi" in degrees, precise enough to name a sampled direction again.
+std::string angles(const Eigen::Vector3d& d) {
+  const btfkit::Spherical s = btfkit::spherical_from_direction(d);
+  char text[80];
+  std::snprintf(text, sizeof text, "%.10f,%.10f", s.theta * 180 / M_PI, s.phi * 180 / M_PI);
+  return text;
+}
+
 }  // namespace
 
 TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli][model]") {
@@ -177,18 +274,64 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
   CHECK(j["ranks"]["view"] == 4);
   CHECK(j["singular_values"]["illum"].size() == 8);  // all of them, not only the kept ones
   CHECK(j["singular_values"]["view"].size() == 5);
-  CHECK(j["relative_error"].get<double>() < 0.5);
   CHECK(j["storage_bytes"].get<double>() < j["data_bytes"].get<double>());
+  // The model file and the textures read back here, the reconstruction's error computed here.
+  const btfkit::model::Model model = btfkit::model::load_model(m);
+  REQUIRE(model.light_dirs.size() == 8);
+  REQUIRE(model.view_dirs.size() == 5);
+  const MeasuredSet measured = read_measured(r, 8, 5);
+  const btfkit::model::Tensor R = btfkit::model::reconstruct(model.tt);
+  const Figures truth = figures(R, measured);
+  INFO("relative error " << truth.relative_error << ", RMSE " << truth.rmse << " over " << truth.measured << " values");
+  CHECK(j["filled_values"].get<long>() == truth.filled);
+  CHECK(j["relative_error"].get<double>() == Approx(truth.relative_error).epsilon(1e-4));
+  CHECK(truth.relative_error > 1e-3);  // ranks 5 of 8 and 4 of 5 do drop something
   const Result e = run("eval " + m + " " + r + " --json --holdout 2", dir.path);
   REQUIRE(e.code == 0);
   const auto ev = nlohmann::json::parse(e.out);
   CHECK(ev["images"] == 40);
-  CHECK(ev["tensortextures"]["rmse"].get<double>() > 0);
+  CHECK(ev["tensortextures"]["measured_values"].get<long>() == truth.measured);
+  CHECK(ev["tensortextures"]["rmse"].get<double>() == Approx(truth.rmse).epsilon(1e-4));
   CHECK(ev["held_out_lights"]["lights"].size() == 2);
   CHECK(ev["held_out_views"]["views"].size() == 2);
   CHECK(ev["held_out_views"]["rmse"].get<double>() > 0);
   const Result y = run("synth " + m + " --view 30,45 --light 20,100 --out " + (dir.path / "t.exr").string(), dir.path);
-  CHECK(y.code == 0);
+  REQUIRE(y.code == 0);
+  {
+    // Between sampled directions: the library's synthesis at the same directions.
+    const btfkit::model::Synthesizer synth(model);
+    const btfkit::Image expected = synth.render(btfkit::direction_from_spherical({30 * M_PI / 180, 45 * M_PI / 180}),
+                                                btfkit::direction_from_spherical({20 * M_PI / 180, 100 * M_PI / 180}));
+    const btfkit::Image written = btfkit::load_image(dir.path / "t.exr");
+    CHECK(written.width == model.width);
+    CHECK(written.height == model.height);
+    CHECK(written.channels == model.channels);
+    const auto [worst, peak] = max_difference(written, expected.pixels);
+    CHECK(worst <= 1e-6 * peak);
+    // At a sampled pair (light 3, view 2): weight 1 on itself, so the model's reconstruction of
+    // that image, and as far from the measured texture as eval says that image is.
+    const long l = 3, v = 2;
+    const fs::path sampled = dir.path / "sampled.exr";
+    REQUIRE(run("synth " + m + " --view " + angles(model.view_dirs[v]) + " --light " + angles(model.light_dirs[l]) +
+                " --out " + sampled.string(), dir.path).code == 0);
+    const btfkit::Image at_sample = btfkit::load_image(sampled);
+    const size_t c = measured.cell(l, v);
+    const std::vector<float> slice(R.data() + measured.values * c, R.data() + measured.values * (c + 1));
+    const auto [gap, top] = max_difference(at_sample, slice);
+    CHECK(gap <= 1e-5 * top);
+    double squares = 0;
+    long n = 0;
+    for (size_t k = 0; k < measured.values; ++k)
+      if (measured.valid[c][k]) squares += std::pow(double(at_sample.pixels[k]) - measured.texture[c][k], 2), ++n;
+    REQUIRE(n > 0);
+    bool found = false;
+    for (const auto& row : ev["per_image"])
+      if (row["light"] == l && row["view"] == v) {
+        found = true;
+        CHECK(row["tensortextures_rmse"].get<double>() == Approx(std::sqrt(squares / double(n))).epsilon(1e-4));
+      }
+    CHECK(found);
+  }
   SECTION("out of core: the scratch file's blocks build the in-memory model") {
     const Result o = run("build " + r + " --out " + (dir.path / "o.btfm").string() + " --ranks 0,5,4 --out-of-core --json", dir.path);
     REQUIRE(o.code == 0);
@@ -199,7 +342,8 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
     for (const char* mode : {"illum", "view"})
       for (size_t k = 0; k < j["singular_values"][mode].size(); ++k)
         CHECK(jo["singular_values"][mode][k].get<double>() == Approx(j["singular_values"][mode][k].get<double>()).epsilon(1e-9));
-    CHECK(jo["relative_error"].get<double>() == Approx(j["relative_error"].get<double>()).epsilon(1e-9));
+    // Both residuals are computed directly, block by block out of core (summed in another order).
+    CHECK(jo["relative_error"].get<double>() == Approx(j["relative_error"].get<double>()).epsilon(1e-7));
     CHECK(jo["filled_values"] == j["filled_values"]);
     CHECK(jo["missing_images"] == j["missing_images"]);
     // The same textures synthesised from both models.
@@ -248,8 +392,31 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
     REQUIRE(nominal.code == 0);
     CHECK(nlohmann::json::parse(nominal.out)["novel_directions"]["per_image"][0]["view_dir"][2].get<double>() ==
           Approx(std::cos(20 * M_PI / 180)).margin(1e-6));
-    CHECK(jn["rmse"].get<double>() > 0);
-    CHECK(jn["rmse"].get<double>() < 0.2);
+    // Each new image predicted by the library's synthesis at the directions eval reports using,
+    // scored here against the second capture's textures.
+    const MeasuredSet second = read_measured(nr, 2, 1);
+    const btfkit::model::Synthesizer synth(model);
+    double squares = 0;
+    long n = 0;
+    for (const auto& row : jn["per_image"]) {
+      Eigen::Vector3d vd, ld;
+      for (int k = 0; k < 3; ++k) vd[k] = row["view_dir"][k].get<double>(), ld[k] = row["light_dir"][k].get<double>();
+      const size_t c = second.cell(row["light"].get<long>(), row["view"].get<long>());
+      REQUIRE_FALSE(second.texture.at(c).empty());
+      const btfkit::Image predicted = synth.render(vd, ld);
+      REQUIRE(predicted.pixels.size() == second.values);
+      double image_squares = 0;
+      long image_n = 0;
+      for (size_t k = 0; k < second.values; ++k)
+        if (second.valid[c][k]) image_squares += std::pow(double(predicted.pixels[k]) - second.texture[c][k], 2), ++image_n;
+      CHECK(row["measured_values"].get<long>() == image_n);
+      CHECK(row["rmse"].get<double>() == Approx(std::sqrt(image_squares / double(image_n))).epsilon(1e-4));
+      squares += image_squares;
+      n += image_n;
+    }
+    REQUIRE(n > 0);
+    CHECK(jn["measured_values"].get<long>() == n);
+    CHECK(jn["rmse"].get<double>() == Approx(std::sqrt(squares / double(n))).epsilon(1e-4));
     const Result text = run("eval " + m + " " + r + " --holdout 0 --novel " + nr, dir.path);
     CHECK_THAT(text.out, Contains("TensorTextures, new directions") && Contains("nearest sampled pair instead"));
   }

@@ -77,7 +77,7 @@ TEST_CASE("photos too small to hold a tag are refused by size, not crashed on", 
   REQUIRE(r.code == 0);
   CHECK_THAT(r.out, Contains("5 rejected"));
   for (int side : {1, 4, 8, 12, 31})
-    CHECK_THAT(r.out, Contains(std::string("t") + std::to_string(side) + ".png: the image is " + std::to_string(side) + "x" +
+    CHECK_THAT(r.out, Contains(std::string("t") + std::to_string(side) + ".png: detection failed: the image is " + std::to_string(side) + "x" +
                                std::to_string(side) + " pixels: too small to measure (the minimum is 32x32)"));
   const auto d = run("detect " + (dir / "p" / "t4.png").string(), dir.path);
   CHECK(d.code == 1);

@@ -11,6 +11,7 @@
 #include "core/error.hpp"
 #include "model/evaluate.hpp"
 #include "model/pca.hpp"
+#include "model/synthesis.hpp"
 #include "model/tensortextures.hpp"
 #include "sim/hemisphere.hpp"
 #include "support/random_tensor.hpp"
@@ -123,6 +124,72 @@ TEST_CASE("evaluate: the scores count the sampled cells only, whatever the other
   CHECK(e.pca.psnr_db == Approx(20 * std::log10(1 / e.pca.rmse)));
 }
 
+TEST_CASE("evaluate: masked texels and missing cells are not scored, in the data or in the held-out truth, and the filled fraction is reported", "[model][evaluate]") {
+  BtfData data = low_rank_data(23);
+  const Tensor noise = random_tensor(data.D.shape(), 98);
+  for (Index k = 0; k < data.D.size(); ++k) data.D.data()[k] += 0.3f * noise.data()[k];
+  const Model m = model_of(data, 2, 2);
+  // Filled values, as assemble_btf leaves them, but far from anything the model predicts: a
+  // missing cell (light 2, view 1) and masked texels in two cells (light 1, view 3; light 6, view 0).
+  const size_t missing = 2 + size_t(kLights) * 1;
+  data.present[missing] = 0;
+  for (Index t = 0; t < kTexels; ++t) data.D.at({t, 2, 1}) = 500.0f;
+  for (Index t : {Index(0), Index(5), Index(17)}) {
+    data.masked.push_back({size_t(1 + kLights * 3), t});  // light 1, view 3
+    data.D.at({t, 1, 3}) = 700.0f;
+  }
+  data.masked.push_back({size_t(6 + kLights * 0), Index(9)});  // light 6, view 0
+  data.D.at({9, 6, 0}) = -900.0f;
+  data.masked.push_back({missing, Index(4)});  // a missing cell's texel listed too: counted once
+  const Evaluation e = evaluate(m, data, {.holdout = 2});
+  // Brute force over the measured values only.
+  auto measured = [&](Index t, Index l, Index v) {
+    if (!data.present[size_t(l + kLights * v)]) return false;
+    for (const auto& [cell, texel] : data.masked)
+      if (cell == size_t(l + kLights * v) && texel == t) return false;
+    return true;
+  };
+  const Tensor R = reconstruct(m.tt);
+  double sq = 0;
+  Index n = 0;
+  for (Index v = 0; v < kViews; ++v)
+    for (Index l = 0; l < kLights; ++l)
+      for (Index t = 0; t < kTexels; ++t)
+        if (measured(t, l, v)) sq += std::pow(double(R.at({t, l, v})) - data.D.at({t, l, v}), 2), ++n;
+  const Index values = kTexels * kLights * kViews;
+  REQUIRE(n == values - kTexels - 4);
+  CHECK(e.tensortextures.coverage.measured_values == n);
+  CHECK(e.tensortextures.coverage.filled_fraction == Approx(double(kTexels + 4) / double(values)));
+  CHECK(e.tensortextures.rmse == Approx(std::sqrt(sq / double(n))).epsilon(1e-6));
+  CHECK(e.tensortextures.rmse < 2);  // the filled 500, 700 and -900 count nowhere
+  // Held out: the middles of 2 runs of 4 lights.
+  const std::vector<Index> lights = held_out_indices(kLights, 2);
+  REQUIRE(lights == std::vector<Index>{2, 6});
+  // Light 2 lost its view-1 image, light 6 a texel of view 0: scored on the rest, against a
+  // prediction from the model rebuilt without that light (brute force here).
+  for (size_t h = 0; h < 2; ++h) {
+    const Index l = lights[h];
+    const Model part = held_out_model(m, data.D, 1, l);
+    const Synthesizer s(part);
+    double sq_h = 0;
+    Index n_h = 0;
+    for (Index v = 0; v < kViews; ++v) {
+      const Image img = s.render(m.view_dirs[size_t(v)], m.light_dirs[size_t(l)]);
+      for (Index t = 0; t < kTexels; ++t)
+        if (measured(t, l, v)) sq_h += std::pow(double(img.pixels[size_t(t)]) - data.D.at({t, l, v}), 2), ++n_h;
+    }
+    INFO("held-out light " << l);
+    CHECK(e.held_out_lights.slices[h].coverage.measured_values == n_h);
+    CHECK(e.held_out_lights.slices[h].rmse == Approx(std::sqrt(sq_h / double(n_h))).epsilon(1e-6));
+    CHECK(e.held_out_lights.slices[h].rmse < 2);
+  }
+  CHECK(e.held_out_lights.coverage.measured_values == 2 * kTexels * kViews - kTexels - 1);
+  CHECK(e.held_out_lights.coverage.filled_fraction == Approx(double(kTexels + 1) / double(2 * kTexels * kViews)));
+  const nlohmann::json j = to_json(e, {});
+  CHECK(j["tensortextures"]["filled_fraction"].get<double>() == Approx(e.tensortextures.coverage.filled_fraction));
+  CHECK(j["held_out_lights"]["measured_values"].get<Index>() == e.held_out_lights.coverage.measured_values);
+}
+
 TEST_CASE("PSNR: 20 log10(peak / rmse), the peak 1 but for radiance per microsecond", "[model][evaluate]") {
   CHECK(psnr(0.1, 1) == Approx(20));
   CHECK(psnr(0.01, 2) == Approx(20 * std::log10(200.0)));
@@ -218,7 +285,8 @@ TEST_CASE("held out: the slice dropped, and images every light or view shares pr
   double worst = 0;
   for (Index k = 0; k < rest.size(); ++k) worst = std::max(worst, std::abs(double(rebuilt.data()[k]) - rest.data()[k]));
   CHECK(worst < 1e-4);
-  const HeldOutSlice one = held_out_error(model_of(noisy, 3, 2), noisy.D, 1, f.held_out_lights.slices[1].index);
+  const HeldOutSlice one =
+      held_out_error(model_of(noisy, 3, 2), noisy.D, MeasuredValues(noisy), 1, f.held_out_lights.slices[1].index);
   CHECK(one.index == f.held_out_lights.slices[1].index);
   CHECK(one.rmse == Approx(f.held_out_lights.slices[1].rmse).epsilon(1e-6));
 }

@@ -1,4 +1,5 @@
 // The model file round trip, its errors, and synthesis at sampled directions.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -213,9 +214,43 @@ TEST_CASE("BTF assembly: images on the grid, holes filled with the texel's mean"
   // (0,0), (2,0), (0,1), (1,1).
   const double mean18 = ((0 + 2 + 10 + 11) / 4.0) + 0.18;
   CHECK(b.D.at({18, 1, 0}) == Approx(mean18));
+  // The filled values of cells with an image are listed (cell 1: light 1, view 0; its 3 channels).
+  CHECK(b.masked == std::vector<std::pair<size_t, Index>>{{1, 18}, {1, 19}, {1, 20}});
   // The missing image is the texel means.
   double mean0 = (0 + 1 + 2 + 10 + 11) / 5.0;
   CHECK(b.D.at({0, 2, 1}) == Approx(mean0));
+}
+
+TEST_CASE("BTF assembly in parallel: every cell copied once, a second image of a cell refused", "[model][data][threads]") {
+  // Run under ThreadSanitizer (scripts/sanitize.sh thread): four workers copy images into their
+  // cells while the duplicate check and the texel sums run under the lock.
+  test::TempDir dir("btf-parallel");
+  constexpr int lights = 6, views = 4;
+  std::vector<BtfImage> images;
+  for (int v = 0; v < views; ++v)
+    for (int l = 0; l < lights; ++l) {
+      Image tex(8, 6, 3);
+      for (size_t k = 0; k < tex.pixels.size(); ++k) tex.pixels[k] = float(l + 10 * v) + float(k) / 1000;
+      Image mask(8, 6, 1, 1.0f);
+      mask.at(size_t(l), size_t(v)) = 0;
+      const std::string name = std::to_string(v) + "_" + std::to_string(l);
+      save_image(tex, dir / (name + ".exr"), {.depth = PixelDepth::Float});
+      save_image(mask, dir / (name + ".png"), {.depth = PixelDepth::U8, .transfer = Transfer::Linear});
+      images.push_back({l, v, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitZ(), dir / (name + ".exr"), dir / (name + ".png"), Transfer::Auto, {}});
+    }
+  const BtfData b = assemble_btf(images, lights, views, 4);
+  REQUIRE(b.missing_images == 0);
+  CHECK(b.filled_values == lights * views * 3);
+  CHECK(b.masked.size() == size_t(lights * views * 3));
+  CHECK(std::is_sorted(b.masked.begin(), b.masked.end()));
+  for (int v = 0; v < views; ++v)
+    for (int l = 0; l < lights; ++l)
+      for (Index t : {Index(0), Index(143)})  // unmasked texels (the masked ones are (l, v))
+        if (t / 3 != Index(l + 8 * v)) CHECK(b.D.at({t, l, v}) == Approx(float(l + 10 * v) + float(t) / 1000));
+  // One image twice: refused, whichever worker sees it second.
+  std::vector<BtfImage> twice = images;
+  twice.push_back(images[7]);
+  CHECK_THROWS_WITH(assemble_btf(twice, lights, views, 4), Catch::Matchers::Contains("a second image for the same light and view"));
 }
 
 TEST_CASE("BTF assembly: one light is one direction, images that disagree are refused", "[model][data]") {

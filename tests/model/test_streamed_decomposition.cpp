@@ -122,8 +122,10 @@ TEST_CASE("out of core: pass 3 reading pass 2's projections from a scratch file 
       CHECK(kept.basis.values() == again.basis.values());  // the same floats, not merely close
       CHECK(kept.U_illum == again.U_illum);
       CHECK(kept.U_view == again.U_view);
-      CHECK(kept.relative_error == again.relative_error);
-      CHECK(relative_error(reconstruct(kept), D) == Approx(kept.relative_error).epsilon(1e-3).margin(1e-3));  // full ranks: ~0 both
+      // The residual is summed in two orthogonal parts here (D against its first projection in
+      // pass 2, that against the model in pass 3), so only to rounding (full ranks: rounding alone).
+      CHECK(kept.relative_error == Approx(again.relative_error).epsilon(1e-6).margin(1e-7));
+      CHECK(relative_error(reconstruct(kept), D) == Approx(kept.relative_error).epsilon(1e-4).margin(1e-7));
       CHECK(std::filesystem::is_empty(dir.path));  // the scratch file was never visible, and is gone
     }
   }

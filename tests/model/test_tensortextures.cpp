@@ -1,7 +1,9 @@
 // TensorTextures decompositions against what theory says: exact at the true multilinear rank,
 // ST-HOSVD's error equal to its discarded energy, HOOI never worse, ranks from a target error.
+#include <algorithm>
 #include <cmath>
 
+#include <Eigen/QR>
 #include <catch2/catch.hpp>
 
 #include "model/tensortextures.hpp"
@@ -185,5 +187,30 @@ TEST_CASE("texel mode truncated: the error adds exactly the discarded texel ener
     REQUIRE(t.texels_truncated());
     CHECK(t.U_texel.cols() < 6);
     CHECK(brute_error(D, t) <= target + 1e-6);
+  }
+}
+
+TEST_CASE("texel mode with a spectrum down to 1e-6: U_texel stays orthonormal and the error is the residual", "[model][tensortextures][texel]") {
+  // D's texel unfolding (2000 x 36) = A diag(sigma) B^T, A and B orthonormal (QR of Gaussian
+  // matrices), sigma from 1 down to 1e-6: T at full illumination and view ranks has the same.
+  constexpr Index texels = 2000, L = 6, V = 6, n = L * V;
+  const Eigen::MatrixXd A = Eigen::HouseholderQR<Eigen::MatrixXd>(random_matrix(texels, n, 31).cast<double>()).householderQ() *
+                            Eigen::MatrixXd::Identity(texels, n);
+  const Eigen::MatrixXd B = Eigen::HouseholderQR<Eigen::MatrixXd>(random_matrix(n, n, 32).cast<double>()).householderQ();
+  Eigen::VectorXd sigma(n);
+  for (Index k = 0; k < n; ++k) sigma[k] = std::pow(10.0, -6.0 * double(k) / double(n - 1));
+  const Eigen::MatrixXf M = (A * sigma.asDiagonal() * B.transpose()).cast<float>();
+  Tensor D({texels, L, V});
+  std::copy_n(M.data(), M.size(), D.data());
+  for (Index rank : {Index(20), Index(30), n}) {
+    const TensorTextures m = decompose(D, {.method = Method::Hosvd, .texel_rank = rank});
+    const Index kept = m.U_texel.cols();
+    INFO("texel rank " << rank << ": kept " << kept);
+    CHECK(kept >= std::min<Index>(rank, 30));  // directions down to 1e-5 sigma_0 are kept
+    const double defect = (m.U_texel.cast<double>().transpose() * m.U_texel.cast<double>() -
+                           Eigen::MatrixXd::Identity(kept, kept)).cwiseAbs().maxCoeff();
+    INFO("||U^T U - I||_max " << defect);
+    CHECK(defect < 1e-6);  // one round of Cholesky QR instead of two: 1e-5 to 2e-5 here
+    CHECK(m.relative_error == Approx(brute_error(D, m)).epsilon(1e-4).margin(1e-7));
   }
 }

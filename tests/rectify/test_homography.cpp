@@ -106,3 +106,28 @@ TEST_CASE("the robust loss resists a corner that is off but within the consensus
   INFO("DLT " << max_error(H0, nullptr) << " px, robust refinement " << max_error(H1, nullptr) << " px");
   CHECK(max_error(H1, nullptr) < 0.5 * max_error(H0, nullptr));
 }
+
+TEST_CASE("a refinement Ceres cannot evaluate keeps the DLT and says why", "[rectify][homography]") {
+  const CameraModel cam = lens();
+  auto c = grid(&cam, 0.05, 5);
+  const Eigen::Matrix3d H0 = fit_homography_dlt(c);
+  RefineOutcome good;
+  const Eigen::Matrix3d H1 = refine_homography(H0, c, &cam, {}, &good);
+  CHECK(good.refined);
+  CHECK(good.describe() == "ceres");
+  CHECK(max_error(H1, &cam) < max_error(H0, &cam));
+  // A degenerate input: a corner claiming zero measurement error makes its whitened residual
+  // infinite, which Ceres refuses to minimise. The DLT it started from is kept, bit for bit.
+  c[7].sigma_px = 0;
+  RefineOutcome failed;
+  const Eigen::Matrix3d H2 = refine_homography(H0, c, &cam, {}, &failed);
+  CHECK_FALSE(failed.refined);
+  CHECK_FALSE(failed.failure.empty());
+  CHECK_THAT(failed.describe(), Catch::Matchers::StartsWith("dlt (ceres failed: ") && Catch::Matchers::EndsWith(")"));
+  CHECK(H2 == H0);
+  const EdgeShiftFit shifted = refine_homography_and_edge_shift(H0, c, &cam);
+  CHECK_FALSE(shifted.outcome.refined);
+  CHECK(shifted.outcome.failure == failed.failure);
+  CHECK(shifted.H == H0);
+  for (const auto& [id, shift] : shifted.tag_shift_px) CHECK(shift == 0);
+}

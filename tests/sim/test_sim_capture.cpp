@@ -16,7 +16,13 @@ namespace fs = std::filesystem;
 
 TEST_CASE("sim capture: a complete session with ground truth for every frame", "[sim][capture]") {
   test::TempDir dir("capture");
-  const sim::SimConfig c = test::small_sim_config();
+  sim::SimConfig c = test::small_sim_config();
+  // Two LEDs on one ring, placed explicitly so the test knows where they are, and moved off
+  // their drawn positions by the rig's jitter: the record holds the nominal direction, the truth
+  // the true one, and the two differ.
+  c.dome.layout = {0, 0, {{50, 2, 15}}};
+  c.dome.radius_mm = 250;
+  c.dome.position_jitter_mm = 4;
   const auto summary = sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
   CHECK(summary.captured == 6);
   CHECK(summary.planned == 6);
@@ -32,7 +38,26 @@ TEST_CASE("sim capture: a complete session with ground truth for every frame", "
     CHECK(rec.light == int(rec.frame % 2));
     // The nominal view is within the rig's jitter of the true one.
     CHECK(rad_to_deg(angle_between(rec.view_dir, t.view_dir)) < 1.0);
-    CHECK(rec.light_dir.isApprox(t.light_dir, 1e-12));
+    // Light directions from the rig's geometry, computed here: the LED drawn at theta 50 deg,
+    // phi 15 + 180 k deg on a 250 mm dome, seen from the sample centre (the origin).
+    const double theta = 50 * M_PI / 180, phi = (15 + 180.0 * rec.light) * M_PI / 180;
+    const Eigen::Vector3d nominal_pos =
+        250 * Eigen::Vector3d(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
+    const Eigen::Vector3d sample_centre = Eigen::Vector3d::Zero();
+    CHECK((rec.light_pos_mm - nominal_pos).norm() < 1e-9);
+    CHECK((rec.light_dir - (nominal_pos - sample_centre).normalized()).norm() < 1e-9);
+    // The truth: from the sample centre towards where the LED really is (its true position,
+    // within the jitter of the drawn one), not the nominal direction copied.
+    // The LED's true position as the truth header lists it for the rig (not the frame's record).
+    const auto& led = truth.header.extra.at("led_positions_mm").at(size_t(rec.light));
+    const Eigen::Vector3d true_pos(led[0].get<double>(), led[1].get<double>(), led[2].get<double>());
+    CHECK((t.light_pos_mm - true_pos).norm() < 1e-9);
+    const double moved = (t.light_pos_mm - nominal_pos).norm();
+    CHECK(moved > 0.1);
+    CHECK(moved < 4 * 5.0);  // a few sigma of a 4 mm jitter per axis
+    CHECK((t.light_dir - (true_pos - sample_centre).normalized()).norm() < 1e-9);
+    CHECK(rad_to_deg(angle_between(t.light_dir, rec.light_dir)) > 0.01);
+    CHECK(rad_to_deg(angle_between(t.light_dir, rec.light_dir)) < rad_to_deg(std::asin(20.0 / 250)));
     // H maps the sample centre to where the true pose projects it.
     const Eigen::Vector3d o = t.homography.col(2);
     const Eigen::Vector3d c_cam = t.pose.t;  // the origin in camera coordinates

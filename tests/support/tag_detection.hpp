@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "core/image.hpp"
+#include "core/statistics.hpp"
 
 namespace btfkit::test {
 
@@ -57,9 +58,6 @@ inline std::vector<DetectedTag> detect_tag36h11(const Image& img) {
   return tags;
 }
 
-inline double median_of(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0.0 : v[v.size() / 2];
-}
+inline double median_of(std::vector<double> v) { return upper_median(std::move(v), 0.0); }
 
 }  // namespace btfkit::test

@@ -1,4 +1,4 @@
-#include "cli/btf_input.hpp"
+#include "input/btf_input.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -14,7 +14,7 @@
 #include "model/ubo_btf_data.hpp"
 #include "rectify/rectified_set.hpp"
 
-namespace btfkit::cli {
+namespace btfkit::input {
 namespace fs = std::filesystem;
 
 bool is_ubo_btf_file(const fs::path& input) {
@@ -199,4 +199,4 @@ model::BtfData load_btf_input(const fs::path& input, const BtfInputOptions& o, s
   return assemble_btf_input(plan, o.threads);
 }
 
-}  // namespace btfkit::cli
+}  // namespace btfkit::input

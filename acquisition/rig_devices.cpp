@@ -1,23 +1,22 @@
-#include "cli/rig_devices.hpp"
+#include "acquisition/rig_devices.hpp"
 
 #include "core/error.hpp"
 
-namespace btfkit::cli {
+namespace btfkit::acquisition {
 
-RealRig::RealRig(const acquisition::RigFile& rig, bool dome_only) {
+RealRig::RealRig(const RigFile& rig, bool dome_only) {
   try {
-    dome_ = std::make_unique<acquisition::GpioDome>(acquisition::system_gpio(), rig.dome->gpio.get<acquisition::GpioDomeOptions>());
+    dome_ = std::make_unique<GpioDome>(system_gpio(), rig.dome->gpio.get<GpioDomeOptions>());
     if (dome_only) return;  // the lines are off: what `btfkit dome` needs first
     if (dome_->size() != int(rig.dome->leds_mm.size()))
       throw Error("dome: " + std::to_string(dome_->size()) + " GPIO LEDs (or groups) but " +
                   std::to_string(rig.dome->leds_mm.size()) + " LED positions");
     if (rig.turntable)
-      turntable_ = std::make_unique<acquisition::GpioTurntable>(acquisition::system_gpio(),
-                                                                rig.turntable->gpio.get<acquisition::GpioTurntableOptions>());
+      turntable_ = std::make_unique<GpioTurntable>(system_gpio(), rig.turntable->gpio.get<GpioTurntableOptions>());
     for (const auto& c : rig.cameras) {
-      auto options = c.v4l2.get<acquisition::V4l2CameraOptions>();
+      auto options = c.v4l2.get<V4l2CameraOptions>();
       if (options.id.empty()) options.id = c.id;
-      cameras_.push_back(std::make_unique<acquisition::V4l2Camera>(options));
+      cameras_.push_back(std::make_unique<V4l2Camera>(options));
       if (cameras_.back()->width() != c.model.width || cameras_.back()->height() != c.model.height)
         throw Error("camera " + c.id + ": streams " + std::to_string(cameras_.back()->width()) + "x" +
                     std::to_string(cameras_.back()->height()) + " but its model is " + std::to_string(c.model.width) + "x" +
@@ -30,8 +29,8 @@ RealRig::RealRig(const acquisition::RigFile& rig, bool dome_only) {
   }
 }
 
-acquisition::CaptureDevices RealRig::devices() {
-  acquisition::CaptureDevices d;
+CaptureDevices RealRig::devices() {
+  CaptureDevices d;
   for (auto& c : cameras_) d.cameras.push_back(c.get());
   d.dome = dome_.get();
   d.turntable = turntable_.get();
@@ -39,4 +38,4 @@ acquisition::CaptureDevices RealRig::devices() {
   return d;
 }
 
-}  // namespace btfkit::cli
+}  // namespace btfkit::acquisition

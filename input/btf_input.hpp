@@ -1,7 +1,8 @@
 #pragma once
 // What `btfkit build` and `btfkit eval` read: a rectified set (btfkit rectify's output), a
 // folder in the Bonn BTF layout, a downloaded Bonn .zip (read in place) or a Bonn UBO2014 .btf
-// file, as a data tensor.
+// file, as a data tensor. Its own module (input/): it reads rectified sets (rectify/) into the
+// model's tensor (model/), and model/ may not depend on rectify/ (docs/architecture.md).
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -13,7 +14,7 @@
 #include "model/texel_block_source.hpp"
 #include "rectify/view_directions.hpp"
 
-namespace btfkit::cli {
+namespace btfkit::input {
 
 struct BtfInputOptions {
   TransferCurve transfer = Transfer::Auto;  // Bonn images: sRGB for 8-bit files (their JPEGs are)
@@ -33,7 +34,8 @@ bool is_ubo_btf_file(const std::filesystem::path& input);
 
 // What an input is made of, before its tensor is made: the images on their grid (or a .btf
 // file's factors), and what the tensor's BtfData needs besides (rectified sets). load_btf_input
-// makes the tensor in memory; an out-of-core build streams it (cli/cmd_build.cpp).
+// makes the tensor in memory; an out-of-core build streams it (stream_btf_input, as
+// `btfkit build` does in cli/cmd_build.cpp).
 struct BtfInputPlan {
   std::string kind;  // "rectified set", "Bonn folder", "Bonn zip" or "Bonn .btf"
   std::vector<model::BtfImage> images;
@@ -82,4 +84,4 @@ StreamedInput stream_btf_input(const BtfInputPlan& plan, const std::filesystem::
 model::BtfData load_btf_input(const std::filesystem::path& input, const BtfInputOptions& o, std::string& kind,
                               rectify::ModelViewDirections* view_directions = nullptr);
 
-}  // namespace btfkit::cli
+}  // namespace btfkit::input
