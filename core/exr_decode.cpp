@@ -75,8 +75,48 @@ bool looks_like_exr(std::string_view bytes) {
   return bytes.size() >= 4 && bytes.substr(0, 4) == std::string_view("\x76\x2f\x31\x01", 4);
 }
 
+void check_exr_header(std::string_view bytes, const std::filesystem::path& name) {
+  // After the magic number and the version field, each part's header is a list of attributes
+  // (name\0 type\0 int32 size, then size bytes) ended by an empty name; a multi-part file's list
+  // of headers ends with an empty header.
+  auto bad = [&](const std::string& why) { return FileError(name, "is not a valid EXR file: " + why); };
+  if (bytes.size() < 8) throw bad("it ends inside its version field");
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 4, 4);
+  const bool multipart = (version & 0x1000u) != 0;
+  size_t at = 8;
+  auto text = [&](const char* what) {
+    const size_t end = bytes.find('\0', at);
+    if (end == std::string_view::npos) throw bad(std::string("its header ends inside an attribute's ") + what);
+    std::string s(bytes.substr(at, end - at));
+    at = end + 1;
+    return s;
+  };
+  for (int header = 0;; ++header) {
+    for (int attributes = 0;; ++attributes) {
+      const std::string attribute = text("name");
+      if (attribute.empty()) break;
+      text("type");
+      if (bytes.size() - at < 4) throw bad("its header ends inside the size of attribute '" + attribute + "'");
+      std::int32_t size = 0;
+      std::memcpy(&size, bytes.data() + at, 4);
+      at += 4;
+      if (size < 0 || std::uint64_t(size) > bytes.size() - at)
+        throw bad("its header attribute '" + attribute + "' claims " + std::to_string(size) + " bytes, more than the " +
+                  std::to_string(bytes.size() - at) + " left in the file");
+      at += size_t(size);
+    }
+    if (!multipart) return;
+    if (at >= bytes.size()) throw bad("it ends inside its list of headers");
+    if (bytes[at] == '\0') return;  // the empty header that ends the list
+  }
+}
+
 std::optional<Image> decode_exr(std::string_view bytes, const std::filesystem::path& name, std::uint64_t max_pixels) {
   if (!looks_like_exr(bytes)) return std::nullopt;
+  // Before OpenEXRCore or OpenImageIO see it: both allocate what an attribute claims before they
+  // find the file too short (the fuzzer's 1.9 KB EXR with a 1.8 GB string attribute took 2.2 GB).
+  check_exr_header(bytes, name);
   Source src{bytes};
   exr_context_initializer_t init = EXR_DEFAULT_CONTEXT_INITIALIZER;
   init.user_data = &src;

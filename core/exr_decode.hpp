@@ -18,10 +18,15 @@ namespace btfkit {
 // True when `bytes` begin with the EXR magic number.
 bool looks_like_exr(std::string_view bytes);
 
+// Walks the header attributes of an EXR file (magic number already seen) and throws FileError
+// naming `name` when one claims more bytes than the file has left, or the header is cut short.
+void check_exr_header(std::string_view bytes, const std::filesystem::path& name);
+
 // The image in `bytes` as OpenImageIO would return it (the data window, channels in R, G, B, A or
 // Y, A order, float values, linear; ExposureTime from expTime, btfkit:gain), or nothing when the
 // layout is not one of the above or OpenEXRCore reports any error. Throws FileError naming `name`
-// only for an image of more than `max_pixels` pixels, before allocating it.
+// for a header check_exr_header refuses and for an image of more than `max_pixels` pixels,
+// before allocating it.
 std::optional<Image> decode_exr(std::string_view bytes, const std::filesystem::path& name, std::uint64_t max_pixels);
 
 }  // namespace btfkit

@@ -5,6 +5,9 @@
 
 #include <catch2/catch.hpp>
 #include <cstring>
+#include <fstream>
+#include <iterator>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -96,6 +99,24 @@ TEST_CASE("the fast EXR path decodes what OpenImageIO decodes, to the bit, with 
         }
 }
 
+TEST_CASE("an EXR header attribute claiming more bytes than the file has is refused before any decoder reads it", "[core][exr][hostile]") {
+  // The fuzzer's input (tests/fuzz/corpus/image_decode): a 1936-byte EXR whose string attribute
+  // btfkit:gain claims 0x6e000001 bytes; OpenEXR allocated that much (2.2 GB of RSS).
+  const fs::path seed = fs::path(BTFKIT_SOURCE_DIR) / "tests/fuzz/corpus/image_decode/exr-huge-attribute";
+  std::ifstream in(seed, std::ios::binary);
+  const std::string input((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  REQUIRE(input.size() == 1937);
+  const std::string bytes = input.substr(1);  // the fuzz target's first byte chooses the format
+  CHECK_THROWS_WITH(check_exr_header(bytes, "x.exr"),
+                    Catch::Matchers::Contains("x.exr: is not a valid EXR file: its header attribute 'btfkit:gain' claims 1845493761 bytes"));
+  CHECK_THROWS_WITH(decode_image(bytes, "x.exr"), Catch::Matchers::Contains("claims 1845493761 bytes"));
+  // A file OpenImageIO wrote passes, whole; cut inside its header it does not.
+  test::TempDir dir;
+  const auto [good, oiio] = write_exr(dir.path / "g.exr", {{"R", "G", "B"}, OIIO::TypeDesc::HALF, "zip"}, 8, 8, 1);
+  CHECK_NOTHROW(check_exr_header(good, "g.exr"));
+  CHECK_THROWS_WITH(check_exr_header(good.substr(0, 40), "g.exr"), Catch::Matchers::Contains("g.exr: is not a valid EXR file: its header ends"));
+}
+
 TEST_CASE("the fast EXR path leaves other layouts and damaged files to OpenImageIO", "[core][exr]") {
   test::TempDir dir;
   const fs::path file = dir.path / "b.exr";
@@ -129,7 +150,13 @@ TEST_CASE("the fast EXR path leaves other layouts and damaged files to OpenImage
     const auto [bytes, oiio] = write_exr(file, {{"R", "G", "B"}, OIIO::TypeDesc::HALF, "zip"}, 64, 64, 5);
     for (const size_t keep : {size_t(3), size_t(100), bytes.size() / 2, bytes.size() - 1}) {
       INFO("first " << keep << " of " << bytes.size() << " bytes");
-      CHECK_FALSE(decode_exr(bytes.substr(0, keep), file, 1000000).has_value());
+      std::optional<Image> got;
+      try {  // a header cut short is refused here already (check_exr_header), later cuts fall through
+        got = decode_exr(bytes.substr(0, keep), file, 1000000);
+      } catch (const FileError& e) {
+        CHECK_THAT(e.what(), Catch::Matchers::Contains("b.exr: is not a valid EXR file"));
+      }
+      CHECK_FALSE(got.has_value());
       write_file_atomically(file, bytes.substr(0, keep));
       CHECK_THROWS_AS(load_image(file), FileError);
     }
