@@ -10,6 +10,7 @@
 
 #include "core/error.hpp"
 #include "core/output_paths.hpp"
+#include "core/statistics.hpp"
 #include "core/parallel.hpp"
 #include "rectify/pose.hpp"
 #include "rectify/reflectance.hpp"
@@ -119,10 +120,9 @@ nlohmann::json truth_errors(const RectifiedImage& r, const BatchInput& in, const
   }
   const TruthErrors e = compare_with_truth(r, t, truth.header.camera_of(camera), header.board.sample,
                                            ideal.empty() ? nullptr : &ideal, scale);
-  std::vector<double> c = e.corner_errors_px;
-  std::nth_element(c.begin(), c.begin() + long(c.size() / 2), c.end());
   nlohmann::json j = {{"homography_error_px", e.homography_px}};
-  if (!c.empty()) j["corner_error_median_px"] = c[c.size() / 2];  // none: no corners of its own
+  if (!e.corner_errors_px.empty())  // none: no corners of its own
+    j["corner_error_median_px"] = upper_median(e.corner_errors_px);
   if (!r.texture.empty() && ideal.width == r.texture.width && ideal.height == r.texture.height) {
     j["texture_psnr_db"] = e.texture_psnr_db;  // else not compared (another texel density, no white)
     j["texture_rmse"] = e.texture_rmse;

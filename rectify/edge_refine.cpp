@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 
+#include "core/statistics.hpp"
 #include "rectify/homography.hpp"
 #include "rectify/lens_fold.hpp"
 #include "rectify/luminance.hpp"
@@ -122,9 +123,7 @@ std::optional<Line> fit_line(const std::vector<Vector2d>& pts, std::vector<size_
     for (const auto& p : used) dist.push_back(std::abs(line.n.dot(p) - line.d)), sq += dist.back() * dist.back();
     rms = std::sqrt(sq / double(dist.size()));
     if (pass == 1) return line;
-    std::vector<double> sorted = dist;
-    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
-    const double limit = std::max(3 * 1.4826 * sorted[sorted.size() / 2], 0.02);
+    const double limit = std::max(3 * 1.4826 * upper_median(dist), 0.02);
     std::vector<size_t> inliers;
     for (size_t k = 0; k < kept.size(); ++k)
       if (dist[k] <= limit) inliers.push_back(kept[k]);
