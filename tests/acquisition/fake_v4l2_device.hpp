@@ -57,6 +57,7 @@
 #include <utility>
 #include <vector>
 
+#include "acquisition/v4l2_camera.hpp"
 #include "acquisition/v4l2_syscalls.hpp"
 
 namespace btfkit::test {
@@ -770,5 +771,22 @@ class FakeV4l2 : public acquisition::V4l2Syscalls {
   std::map<int, FakeV4l2Device*> fds_;
   int next_fd_ = 100;
 };
+
+// The fake's default frame interval, 1/25 s.
+inline constexpr std::int64_t kPeriodNs = 40'000'000;
+
+// GREY 64 x 48 at 1/25 s, decoded linearly so that pixel (0, 0) * 255 is the fake's scene value
+// and pixel (1, 0) * 255 the exposure control value the frame was exposed with.
+inline acquisition::V4l2CameraOptions grey_options() {
+  acquisition::V4l2CameraOptions options;
+  options.device = "/dev/video0";
+  options.pixel_format = "GREY";
+  options.width = 64;
+  options.height = 48;
+  options.frame_interval_s = 0.04;
+  options.exposure_us = 10'000;
+  options.transfer = Transfer::Linear;
+  return options;
+}
 
 }  // namespace btfkit::test

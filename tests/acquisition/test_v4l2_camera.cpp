@@ -17,25 +17,11 @@ using namespace btfkit::acquisition;
 using btfkit::test::FakeDeviceConfig;
 using btfkit::test::FakeV4l2;
 using btfkit::test::FakeV4l2Device;
+using btfkit::test::grey_options;
+using btfkit::test::kPeriodNs;
 using Catch::Matchers::Contains;
 
 namespace {
-
-constexpr std::int64_t kPeriodNs = 40'000'000;  // the fake's default interval, 1/25 s
-
-// GREY 64 x 48 at 1/25 s, decoded linearly so that pixel (0, 0) * 255 is the fake's scene value
-// and pixel (1, 0) * 255 the exposure control value the frame was exposed with.
-V4l2CameraOptions grey_options() {
-  V4l2CameraOptions options;
-  options.device = "/dev/video0";
-  options.pixel_format = "GREY";
-  options.width = 64;
-  options.height = 48;
-  options.frame_interval_s = 0.04;
-  options.exposure_us = 10'000;
-  options.transfer = Transfer::Linear;
-  return options;
-}
 
 int scene_of(const Frame& frame) { return int(std::lround(frame.image.at(0, 0) * 255)); }
 int exposure_code_of(const Frame& frame) { return int(std::lround(frame.image.at(1, 0) * 255)); }

@@ -18,23 +18,11 @@ using namespace btfkit::acquisition;
 using btfkit::test::FakeDeviceConfig;
 using btfkit::test::FakeV4l2;
 using btfkit::test::FakeV4l2Device;
+using btfkit::test::grey_options;
+using btfkit::test::kPeriodNs;
 using Catch::Matchers::Contains;
 
 namespace {
-
-constexpr std::int64_t kPeriodNs = 40'000'000;  // 1/25 s
-
-V4l2CameraOptions grey_options() {
-  V4l2CameraOptions options;
-  options.device = "/dev/video0";
-  options.pixel_format = "GREY";
-  options.width = 64;
-  options.height = 48;
-  options.frame_interval_s = 0.04;
-  options.exposure_us = 10'000;
-  options.transfer = Transfer::Linear;
-  return options;
-}
 
 int code_at(const Frame& frame, int x, int y) { return int(std::lround(frame.image.at(x, y) * 255)); }
 int first_row_scene(const Frame& f) { return code_at(f, 0, 0); }
