@@ -68,20 +68,23 @@ endfunction()
 
 # apriltag: the table of tag families (core/tag_families) that rectify/ detects and sim/ draws.
 btfkit_module(core DEPS Eigen3::Eigen OpenImageIO::OpenImageIO OpenEXR::OpenEXRCore nlohmann_json::nlohmann_json
-                        OpenSSL::Crypto ZLIB::ZLIB PkgConfig::LIBZIP apriltag::apriltag Threads::Threads)
+                        OpenSSL::Crypto ZLIB::ZLIB apriltag::apriltag Threads::Threads)
+# The simulator's ground truth beside a session (truth/): written by sim/, compared with by
+# rectify/ and calibration/, so below all three.
+btfkit_module(truth DEPS btfkit_core)
 # The V4L2 camera uses the kernel's ioctls directly (linux/videodev2.h); see docs/camera-v4l2.md.
 btfkit_module(acquisition DEPS btfkit_core PkgConfig::GPIOD Threads::Threads)
 btfkit_module(model DEPS btfkit_core Eigen3::Eigen PkgConfig::OPENBLAS)
-btfkit_module(rectify DEPS btfkit_core apriltag::apriltag Ceres::ceres opencv_core opencv_imgproc)
+btfkit_module(rectify DEPS btfkit_truth btfkit_core apriltag::apriltag Ceres::ceres opencv_core opencv_imgproc)
 # OpenCV: the chessboard detector and calibrateCamera, the independent answer beside btfkit's.
-# What a model is built from: rectified sets (rectify/), Bonn folders, zips and UBO2014 .btf files
-# (core/), as the model's data tensor (model/). Its own module: model/ may not depend on rectify/.
-btfkit_module(input DEPS btfkit_model btfkit_rectify btfkit_core)
-btfkit_module(calibration DEPS btfkit_rectify btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
+# What a model is built from: rectified sets (rectify/), Bonn folders, zips (libzip) and UBO2014
+# .btf files, as the model's data tensor (model/). Its own module: model/ may not depend on rectify/.
+btfkit_module(input DEPS btfkit_model btfkit_rectify btfkit_core PkgConfig::LIBZIP)
+btfkit_module(calibration DEPS btfkit_rectify btfkit_truth btfkit_core Ceres::ceres opencv_core opencv_imgproc opencv_calib3d)
 # Rendering a model onto geometry and the report page (which reads rectified sets); OpenCV only
 # for the video file.
 btfkit_module(render DEPS btfkit_model btfkit_rectify btfkit_core opencv_core opencv_videoio Threads::Threads)
-btfkit_module(sim DEPS btfkit_acquisition btfkit_core apriltag::apriltag apriltag::apriltag-utils)
+btfkit_module(sim DEPS btfkit_acquisition btfkit_truth btfkit_core apriltag::apriltag apriltag::apriltag-utils)
 if(BTFKIT_SANITIZE STREQUAL "address")
   # The simulator's inner loops (per sample: the lens, the scene's rays, the height field, the
   # blur) read no outside input, and instrumented they were most of the sanitized suite's time
@@ -90,10 +93,10 @@ if(BTFKIT_SANITIZE STREQUAL "address")
   set_source_files_properties(sim/render.cpp sim/scene.cpp sim/material.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=all)
 endif()
 if(BTFKIT_FUZZ)
-  # libFuzzer's coverage only where the fuzz targets read (tests/fuzz/): the core, model and
-  # acquisition modules and the readers of the others. Everywhere it only slowed the sanitized
+  # libFuzzer's coverage only where the fuzz targets read (tests/fuzz/): the core, model, input,
+  # truth and acquisition modules and the readers of the others. Everywhere it only slowed the sanitized
   # suite (a light-calibration test took 107 s with it, 66 s without).
-  foreach(module core model acquisition)
+  foreach(module core model input truth acquisition)
     target_compile_options(btfkit_${module} PRIVATE -fsanitize=fuzzer-no-link)
   endforeach()
   set_property(SOURCE rectify/rectified_set.cpp sim/sim_config.cpp sim/calibration_config.cpp sim/calibration_truth.cpp
@@ -105,7 +108,7 @@ endif()
 file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 list(REMOVE_ITEM cli_sources ${CMAKE_CURRENT_SOURCE_DIR}/cli/distribution_single.cpp)
 add_library(btfkit_cli OBJECT ${cli_sources})
-target_link_libraries(btfkit_cli PUBLIC btfkit_render btfkit_calibration btfkit_input btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_core CLI11::CLI11)
+target_link_libraries(btfkit_cli PUBLIC btfkit_render btfkit_calibration btfkit_input btfkit_model btfkit_rectify btfkit_sim btfkit_acquisition btfkit_truth btfkit_core CLI11::CLI11)
 # Every command includes CLI11 and most nlohmann/json, both header-only and slow to parse.
 target_precompile_headers(btfkit_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp>)
 add_executable(btfkit cli/distribution_single.cpp)

@@ -1,4 +1,4 @@
-// Decoding a Bonn UBO2014 .btf file's factors (model/ubo_btf_data.hpp) at UBO2014's shape:
+// Decoding a Bonn UBO2014 .btf file's factors (input/ubo_btf_data.hpp) at UBO2014's shape:
 // 151 views x 151 lights, 400 x 400 texels, colour model 11 (log luminance), components per
 // channel as given (default 64,16,16). The factors are random and held in memory (no file is
 // read); a slice of the texels is decoded, since the whole tensor is 44 GB.
@@ -13,9 +13,9 @@
 #include <vector>
 
 #include "core/parallel.hpp"
-#include "core/ubo_btf.hpp"
+#include "input/ubo_btf.hpp"
+#include "input/ubo_btf_data.hpp"
 #include "model/blas.hpp"
-#include "model/ubo_btf_data.hpp"
 
 using namespace btfkit;
 using Clock = std::chrono::steady_clock;
@@ -29,16 +29,16 @@ int main(int argc, char** argv) {
     for (std::string part; std::getline(ss, part, ',');) components.push_back(std::stoi(part));
   }
   const int threads = argc > 3 ? std::stoi(argv[3]) : 0;
-  UboBtf b;
+  input::UboBtf b;
   b.width = 400;
   b.height = 400;
-  b.color_model = UboColorModel::YlogUdivYVdivY;
+  b.color_model = input::UboColorModel::YlogUdivYVdivY;
   b.light_dirs.assign(151, Eigen::Vector3d::UnitZ());
   b.view_dirs.assign(151, Eigen::Vector3d::UnitZ());
   std::mt19937 rng(1);
   std::normal_distribution<float> normal(0.0f, 0.02f);
   for (int nc : components) {
-    UboBtfChannel c;
+    input::UboBtfChannel c;
     c.components = nc;
     c.U.resize(size_t(b.angles()) * size_t(nc));
     c.SxV.resize(size_t(b.texels()) * size_t(nc));
@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
     const auto start = Clock::now();
     parallel_for_workers(size_t(blocks), threads, [&](size_t k, int w) {
       const long first = long(k) * per_block, count = std::min(per_block, texels - first);
-      model::decode_ubo_texels(b, first, count, out[size_t(w)].data(), ld);
+      input::decode_ubo_texels(b, first, count, out[size_t(w)].data(), ld);
     });
     const double s = std::chrono::duration<double>(Clock::now() - start).count();
     const double values = double(texels) * 3 * double(b.angles());

@@ -9,9 +9,9 @@
 
 #include <opencv2/calib3d.hpp>
 
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "rectify/truth_check.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using namespace btfkit::rectify;
@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const Session s = read_session(argv[1]);
-  const GroundTruth truth = read_ground_truth(argv[1]);
+  const truth::GroundTruth truth = truth::read_ground_truth(argv[1]);
   const CameraModel& cam = s.header.cameras[0].model;
   const TextureFrame frame = truth.header.texture;
 
@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
       RectifiedImage r = rect.rectify(photo);
       ++row.images;
       if (r.corners.empty()) continue;
-      const FrameTruth& t = truth.frame(rec.frame);
+      const truth::FrameTruth& t = truth.frame(rec.frame);
       if (v.opencv) r.homography = opencv_homography(r.corners);
       if (v.true_h) r.homography = t.homography;
       // Every row's texture is warped the same way, whatever the verdict, so PSNRs compare.

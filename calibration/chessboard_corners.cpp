@@ -7,6 +7,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
+#include "core/statistics.hpp"
 #include "rectify/edge_refine.hpp"
 #include "rectify/homography.hpp"
 #include "rectify/rectify_image.hpp"
@@ -84,13 +85,11 @@ std::vector<CornerObservation> refine_chessboard_corners(const Image& photo, con
     const int x = std::clamp(int(std::lround(p.x())), 0, photo.width - 1), y = std::clamp(int(std::lround(p.y())), 0, photo.height - 1);
     return rectify::luminance_at(photo, size_t(y) * size_t(photo.width) + size_t(x));
   };
-  std::vector<float> centre_values;
+  std::vector<double> centre_values;  // luminance_at's floats, exactly: the same median and comparisons
   for (int j = -1; j < board.rows; ++j)
     for (int i = -1; i < board.columns; ++i)
       centre_values.push_back(luminance(0.25 * (corner(i, j) + corner(i + 1, j) + corner(i + 1, j + 1) + corner(i, j + 1))));
-  std::vector<float> sorted = centre_values;
-  std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
-  const float threshold = sorted[sorted.size() / 2];
+  const double threshold = upper_median(centre_values);
 
   // Each black square's corners from its four fitted edge lines; sums per inner corner.
   std::vector<Vector2d> sum(out.size(), Vector2d::Zero());

@@ -19,7 +19,7 @@ std::unique_ptr<SessionRectification> prepare_session_rectification(const std::f
   job->inputs = std::move(job->prepared.inputs);
   h.units = job->prepared.units;
   h.radiometry = job->prepared.radiometry;
-  if (s.has_ground_truth) job->truth = read_ground_truth(dir);
+  if (s.has_ground_truth) job->truth = truth::read_ground_truth(dir);
   return job;
 }
 

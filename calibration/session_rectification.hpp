@@ -8,8 +8,8 @@
 #include <optional>
 
 #include "calibration/session_brackets.hpp"
-#include "core/ground_truth.hpp"
 #include "rectify/batch.hpp"
+#include "truth/ground_truth.hpp"
 
 namespace btfkit::calibration {
 
@@ -17,7 +17,7 @@ struct SessionRectification {
   Session session;  // the inputs read it: keep this object alive while they run
   rectify::RectifiedSetHeader header;
   std::vector<rectify::BatchInput> inputs;
-  std::optional<GroundTruth> truth;
+  std::optional<truth::GroundTruth> truth;
   SessionInputs prepared;  // what the brackets and dark frames came to (inputs moved out)
 };
 

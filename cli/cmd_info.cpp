@@ -10,11 +10,11 @@
 #include "cli/format.hpp"
 #include "core/direction.hpp"
 #include "core/error.hpp"
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
-#include "core/ubo_btf.hpp"
 #include "input/btf_input.hpp"
+#include "input/ubo_btf.hpp"
 #include "rectify/rectified_set.hpp"
+#include "truth/ground_truth.hpp"
 
 namespace btfkit::cli {
 namespace fs = std::filesystem;
@@ -42,8 +42,8 @@ int session_info(const fs::path& dir, bool verify, bool as_json) {
   for (const auto& v : s.header.views)
     if (std::find(turntable.begin(), turntable.end(), v.turntable_deg) == turntable.end())
       turntable.push_back(v.turntable_deg);
-  std::optional<GroundTruth> truth;
-  if (s.has_ground_truth) truth = read_ground_truth(dir);
+  std::optional<truth::GroundTruth> truth;
+  if (s.has_ground_truth) truth = truth::read_ground_truth(dir);
   const bool complete = long(s.frames.size()) == s.header.planned_frames;
 
   if (as_json) {
@@ -161,7 +161,7 @@ int rectified_info(const fs::path& dir, bool as_json) {
 }
 
 int ubo_btf_info(const fs::path& file, bool as_json) {
-  const UboBtf b = read_ubo_btf(file);
+  const input::UboBtf b = input::read_ubo_btf(file);
   ThetaRange views, lights;
   for (const auto& d : b.view_dirs) views.add(d);
   for (const auto& d : b.light_dirs) lights.add(d);
@@ -174,7 +174,7 @@ int ubo_btf_info(const fs::path& file, bool as_json) {
                               {"measurement_setup", b.measurement_setup}, {"image_sensor", b.image_sensor},
                               {"light_source", b.light_source}, {"texels_per_mm", b.texels_per_mm},
                               {"width", b.width}, {"height", b.height}, {"views", b.views()}, {"lights", b.lights()},
-                              {"color_model", ubo_color_model_name(b.color_model)}, {"cosine_in_data", b.cosine_in_data},
+                              {"color_model", input::ubo_color_model_name(b.color_model)}, {"cosine_in_data", b.cosine_in_data},
                               {"channels", channels}, {"tensor_bytes", tensor_bytes}};
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
@@ -184,7 +184,7 @@ int ubo_btf_info(const fs::path& file, bool as_json) {
   std::printf("  texture    %dx%d texels, %.3g per mm\n", b.width, b.height, b.texels_per_mm);
   std::printf("  views      %d, theta %.1f..%.1f deg\n", b.views(), views.lo, views.hi);
   std::printf("  lights     %d per view, theta %.1f..%.1f deg\n", b.lights(), lights.lo, lights.hi);
-  std::printf("  colour     %s; cosine %s the values\n", ubo_color_model_name(b.color_model).c_str(),
+  std::printf("  colour     %s; cosine %s the values\n", input::ubo_color_model_name(b.color_model).c_str(),
               b.cosine_in_data ? "in" : "not in");
   for (size_t c = 0; c < b.channels.size(); ++c)
     std::printf("  channel %zu  %s: %d component%s\n", c, b.channel_names.at(c).c_str(), b.channels[c].components,

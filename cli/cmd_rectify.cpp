@@ -366,7 +366,7 @@ Command add_rectify_command(CLI::App& app) {
             if (header.units != "value" && header.texture_format != "exr")
               throw Error("rectify: textures in " + header.units + " (merged brackets are radiance per microsecond) "
                           "need float files: use --format exr");
-            const GroundTruth* truth = job->truth ? &*job->truth : nullptr;
+            const truth::GroundTruth* truth = job->truth ? &*job->truth : nullptr;
             const auto summary = rectify::rectify_batch(job->inputs, header, o->out, o->r, b, truth);
             if (o->json)
               std::printf("%s\n", summary_json(summary, o->out, o->max_view_deviation, header).dump(2).c_str());

@@ -24,8 +24,9 @@ void write_file_atomically(const std::filesystem::path& final_path, std::string_
 void fsync_path(const std::filesystem::path& path);  // file or directory
 
 // The system calls behind the functions above (write_file_atomically's writes, every fsync, the
-// rename), replaceable so that a test can watch their order or make one fail. Each behaves as
-// the POSIX call of its name (returns -1 and sets errno on failure); the defaults are those calls.
+// rename) and JsonlAppender's fsync, replaceable so that a test can watch their order or make one
+// fail. Each behaves as the POSIX call of its name (returns -1 and sets errno on failure); the
+// defaults are those calls.
 // Process-wide and not synchronised: replace them only while nothing else writes files.
 struct FileSyscalls {
   std::function<long(int fd, const void* data, std::size_t size)> write;

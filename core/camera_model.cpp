@@ -11,6 +11,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <nlohmann/json.hpp>
+#include <unsupported/Eigen/AutoDiff>
 
 #include "core/direction.hpp"
 #include "core/error.hpp"
@@ -35,31 +36,6 @@ std::string message(const Parts&... parts) {
   std::string s;
   ((s += to_text(parts)), ...);
   return s;
-}
-
-// Distorted point and its 2x2 Jacobian with respect to the undistorted point.
-struct DistortionEval {
-  Eigen::Vector2d value;
-  Eigen::Matrix2d jacobian;
-};
-
-DistortionEval evaluate_distortion(const Distortion& d, const Eigen::Vector2d& p) {
-  const double x = p.x(), y = p.y();
-  const double r2 = x * x + y * y;
-  const double num = 1 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
-  const double den = 1 + r2 * (d.k4 + r2 * (d.k5 + r2 * d.k6));
-  const double radial = num / den;
-  // d(radial)/d(r2) by the quotient rule; d(r2)/dx = 2x.
-  const double dnum = d.k1 + r2 * (2 * d.k2 + 3 * r2 * d.k3);
-  const double dden = d.k4 + r2 * (2 * d.k5 + 3 * r2 * d.k6);
-  const double dradial = (dnum * den - num * dden) / (den * den);
-  DistortionEval e;
-  e.value = {x * radial + 2 * d.p1 * x * y + d.p2 * (r2 + 2 * x * x),
-             y * radial + d.p1 * (r2 + 2 * y * y) + 2 * d.p2 * x * y};
-  const double cross = 2 * x * y * dradial + 2 * d.p1 * x + 2 * d.p2 * y;
-  e.jacobian << radial + 2 * x * x * dradial + 2 * d.p1 * y + 6 * d.p2 * x, cross,  //
-      cross, radial + 2 * y * y * dradial + 6 * d.p1 * y + 2 * d.p2 * x;
-  return e;
 }
 
 // Field access for from_json: every failure names the object and the field.
@@ -122,7 +98,22 @@ Eigen::Matrix3d CameraModel::K() const {
 }
 
 Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& undistorted) const {
-  return evaluate_distortion(distortion, undistorted).value;
+  const std::array<double, 8> d = distortion.opencv_order();
+  Eigen::Vector2d out;
+  distort_normalized<double>(d.data(), undistorted.x(), undistorted.y(), out.x(), out.y());
+  return out;
+}
+
+Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& undistorted, Eigen::Matrix2d& jacobian) const {
+  // A value and its derivatives with respect to (x, y); the coefficients stay plain doubles.
+  using Dual = Eigen::AutoDiffScalar<Eigen::Vector2d>;
+  const std::array<double, 8> d = distortion.opencv_order();
+  const Dual x(undistorted.x(), 2, 0), y(undistorted.y(), 2, 1);
+  Dual xd, yd;
+  distort_normalized(d.data(), x, y, xd, yd);
+  jacobian.row(0) = xd.derivatives().transpose();
+  jacobian.row(1) = yd.derivatives().transpose();
+  return {xd.value(), yd.value()};
 }
 
 Eigen::Vector2d CameraModel::undistort(const Eigen::Vector2d& distorted) const {
@@ -140,9 +131,7 @@ Eigen::Vector2d CameraModel::undistort(const Eigen::Vector2d& distorted, const E
   Eigen::Matrix2d jacobian;
   bool converged = false;
   for (int i = 0; i < kMaxIterations && !converged; ++i) {
-    const DistortionEval e = evaluate_distortion(distortion, u);
-    jacobian = e.jacobian;
-    const Eigen::Vector2d residual = e.value - distorted;
+    const Eigen::Vector2d residual = distort(u, jacobian) - distorted;
     if (residual.norm() <= tolerance) {
       converged = true;
       break;

@@ -28,9 +28,11 @@ struct Distortion {
 };
 
 // The distortion of normalised coordinates (x, y) with coefficients `d` in OpenCV's order, for
-// any scalar type (Ceres' Jets included): the one formula every solver and projection uses.
-template <typename T>
-void distort_normalized(const T* d, const T& x, const T& y, T& xd, T& yd) {
+// any scalar type (Ceres' Jets included): the one formula every solver and projection uses,
+// CameraModel's included. The coefficients may be plain numbers while the point is a Jet or a
+// dual number (only the derivatives with respect to the point are wanted: undistort's Newton).
+template <typename T, typename D = T>
+void distort_normalized(const D* d, const T& x, const T& y, T& xd, T& yd) {
   const T r2 = x * x + y * y;
   const T radial = (T(1) + r2 * (d[0] + r2 * (d[1] + r2 * d[4]))) / (T(1) + r2 * (d[5] + r2 * (d[6] + r2 * d[7])));
   xd = x * radial + T(2) * d[2] * x * y + d[3] * (r2 + T(2) * x * x);
@@ -45,8 +47,12 @@ struct CameraModel {
 
   Eigen::Matrix3d K() const;
 
-  // Normalised image coordinates (x/z, y/z) -> distorted normalised coordinates.
+  // Normalised image coordinates (x/z, y/z) -> distorted normalised coordinates
+  // (distort_normalized).
   Eigen::Vector2d distort(const Eigen::Vector2d& undistorted) const;
+  // The same and its 2x2 Jacobian with respect to the undistorted point, differentiated exactly
+  // (forward-mode automatic differentiation of distort_normalized): what undistort steps with.
+  Eigen::Vector2d distort(const Eigen::Vector2d& undistorted, Eigen::Matrix2d& jacobian) const;
   // Inverse of distort, by Newton iteration on the 2x2 Jacobian (converges to 1e-12 for any
   // distortion that is monotone over the image). Throws btfkit::Error if it does not converge.
   Eigen::Vector2d undistort(const Eigen::Vector2d& distorted) const;

@@ -43,7 +43,7 @@ void JsonlAppender::append(const nlohmann::json& record) {
     }
     off += size_t(n);
   }
-  if (::fsync(fd_) != 0) throw FileError(path_, std::string("fsync failed: ") + std::strerror(errno));
+  if (file_syscalls().fsync(fd_) != 0) throw FileError(path_, std::string("fsync failed: ") + std::strerror(errno));
 }
 
 std::size_t drop_truncated_last_line(const std::filesystem::path& path) {

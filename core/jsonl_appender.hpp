@@ -1,9 +1,9 @@
 #pragma once
-// Append-only JSON Lines file: each append is one write(2) of the whole line followed by fsync,
-// so a crash leaves every earlier record intact and at most a truncated last line (which
-// for_each_jsonl_record reports). A write that fails part-way (full disk, file-size limit) is cut
-// back to the last whole line before the error is thrown; if even that fails, every later append
-// is refused. Thread-safe.
+// Append-only JSON Lines file: each append is one write(2) of the whole line followed by fsync
+// (through the seam file_syscalls(), core/atomic_file.hpp), so a crash leaves every earlier
+// record intact and at most a truncated last line (which for_each_jsonl_record reports). A write
+// that fails part-way (full disk, file-size limit) is cut back to the last whole line before the
+// error is thrown; if even that fails, every later append is refused. Thread-safe.
 #include <cstddef>
 #include <filesystem>
 #include <mutex>

@@ -4,7 +4,7 @@
 //   board.json      the fiducial board
 //   journal.jsonl   one JSON record per stored frame, append-only
 //   frames/         the images
-//   truth/          ground truth, only for simulated sessions (core/ground_truth.hpp)
+//   truth/          ground truth, only for simulated sessions (truth/ground_truth.hpp)
 // Crash safety: a frame file is written under a temporary name, fsynced and renamed before its
 // record is appended (one write(2) of the whole line, then fsync). A record therefore never names
 // a file that is not complete; a crash leaves at worst an unrecorded frame file or a truncated

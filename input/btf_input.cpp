@@ -6,12 +6,12 @@
 #include <set>
 #include <memory>
 
-#include "core/bonn_btf.hpp"
 #include "core/error.hpp"
-#include "core/ubo_btf.hpp"
-#include "core/zip_archive.hpp"
+#include "input/bonn_btf.hpp"
+#include "input/ubo_btf.hpp"
+#include "input/ubo_btf_data.hpp"
+#include "input/zip_archive.hpp"
 #include "model/btf_scratch.hpp"
-#include "model/ubo_btf_data.hpp"
 #include "rectify/rectified_set.hpp"
 
 namespace btfkit::input {
@@ -161,7 +161,7 @@ BtfInputPlan plan_btf_input(const fs::path& input, const BtfInputOptions& o) {
 }
 
 model::BtfData assemble_btf_input(const BtfInputPlan& plan, int threads) {
-  model::BtfData data = plan.btf ? model::assemble_ubo_btf(*plan.btf, threads)
+  model::BtfData data = plan.btf ? assemble_ubo_btf(*plan.btf, threads)
                                  : model::assemble_btf(plan.images, plan.lights, plan.views, threads);
   plan.complete(data);
   return data;
@@ -177,10 +177,10 @@ StreamedInput stream_btf_input(const BtfInputPlan& plan, const fs::path& scratch
                                int threads, const std::function<void(long)>& progress, model::RowRange slab) {
   StreamedInput s;
   if (plan.btf) {
-    s.whole = std::make_unique<model::UboBtfBlockSource>(*plan.btf, threads);
+    s.whole = std::make_unique<UboBtfBlockSource>(*plan.btf, threads);
     const model::Index rows = slab.rows < 0 ? s.whole->texels() - slab.first : slab.rows;
     s.source = std::make_unique<model::SlabBlockSource>(*s.whole, slab.first, rows);
-    s.data = model::describe_ubo_btf(*plan.btf);
+    s.data = describe_ubo_btf(*plan.btf);
   } else {
     auto scratch = std::make_unique<model::BtfScratch>(plan.images, plan.lights, plan.views, scratch_dir, block_rows,
                                                        threads, progress, slab);

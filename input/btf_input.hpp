@@ -9,7 +9,7 @@
 #include <optional>
 #include <string>
 
-#include "core/ubo_btf.hpp"
+#include "input/ubo_btf.hpp"
 #include "model/btf_data.hpp"
 #include "model/texel_block_source.hpp"
 #include "rectify/view_directions.hpp"
@@ -29,7 +29,7 @@ struct BtfInputOptions {
   bool allow_incomplete = false;
 };
 
-// A Bonn UBO2014 file: a regular file named *.btf (any case), read by core/ubo_btf.hpp.
+// A Bonn UBO2014 file: a regular file named *.btf (any case), read by input/ubo_btf.hpp.
 bool is_ubo_btf_file(const std::filesystem::path& input);
 
 // What an input is made of, before its tensor is made: the images on their grid (or a .btf

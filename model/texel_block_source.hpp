@@ -2,7 +2,7 @@
 // The data tensor D (texels x lights x views) read a block of texel rows at a time, for building
 // a model without holding D in memory (decompose_streamed, model/tensortextures.hpp). Sources: a
 // tensor in memory (TensorBlockSource, for tests), the scratch file of a set of images
-// (model/btf_scratch.hpp) and a UBO2014 .btf file's factors (model/ubo_btf_data.hpp).
+// (model/btf_scratch.hpp) and a UBO2014 .btf file's factors (input/ubo_btf_data.hpp).
 #include "model/tensor.hpp"
 
 namespace btfkit::model {

@@ -104,8 +104,8 @@ std::string camera_id(const BatchInput& in, const RectifiedSetHeader& header) {
 // A record's errors against a simulated session's truth. Reflectance is compared with the truth's:
 // its ideal texture over its ideal white diffuser (when the truth has that).
 nlohmann::json truth_errors(const RectifiedImage& r, const BatchInput& in, const std::string& camera,
-                            const GroundTruth& truth, const RectifiedSetHeader& header, bool reflectance) {
-  const FrameTruth& t = truth.frame(in.index);
+                            const truth::GroundTruth& truth, const RectifiedSetHeader& header, bool reflectance) {
+  const truth::FrameTruth& t = truth.frame(in.index);
   Image ideal = load_image(truth.dir / t.texture_file);
   double scale = in.truth_scale;
   if (reflectance) {
@@ -139,7 +139,7 @@ nlohmann::json truth_errors(const RectifiedImage& r, const BatchInput& in, const
 
 BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHeader header,
                            const fs::path& out_dir, const RectifyOptions& options,
-                           const BatchOptions& batch, const GroundTruth* truth) {
+                           const BatchOptions& batch, const truth::GroundTruth* truth) {
   const auto start = std::chrono::steady_clock::now();
   header.texture.validate();
   // What can be refused is refused before anything is written. Nothing is written into a

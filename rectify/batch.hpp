@@ -8,11 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "core/ground_truth.hpp"
 #include "core/progress.hpp"
 #include "core/radiometry_model.hpp"
 #include "core/session.hpp"
 #include "rectify/rectified_set.hpp"
+#include "truth/ground_truth.hpp"
 
 namespace btfkit::rectify {
 
@@ -93,6 +93,6 @@ struct BatchSummary {
 // radiometric calibration cannot normalise.
 BatchSummary rectify_batch(const std::vector<BatchInput>& inputs, RectifiedSetHeader header,
                            const std::filesystem::path& out_dir, const RectifyOptions& options,
-                           const BatchOptions& batch, const GroundTruth* truth = nullptr);
+                           const BatchOptions& batch, const truth::GroundTruth* truth = nullptr);
 
 }  // namespace btfkit::rectify

@@ -11,16 +11,13 @@
 #include "rectify/lens_fold.hpp"
 #include "rectify/pose.hpp"
 #include "rectify/rectify_image.hpp"
+#include "rectify/stage_clock.hpp"
 
 namespace btfkit::rectify {
 namespace {
 
 using Eigen::Vector2d;
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 double cross(const Vector2d& o, const Vector2d& a, const Vector2d& b) {
   return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());

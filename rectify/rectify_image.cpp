@@ -8,16 +8,13 @@
 #include "core/error.hpp"
 #include "core/parallel.hpp"
 #include "rectify/lens_fold.hpp"
+#include "rectify/stage_clock.hpp"
 
 namespace btfkit::rectify {
 namespace {
 
 using Eigen::Vector2d;
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
 
 }  // namespace
 

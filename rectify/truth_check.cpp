@@ -13,7 +13,7 @@ double homography_error_px(const Eigen::Matrix3d& H, const Eigen::Matrix3d& H_tr
   return worst;
 }
 
-TruthErrors compare_with_truth(const RectifiedImage& r, const FrameTruth& truth,
+TruthErrors compare_with_truth(const RectifiedImage& r, const truth::FrameTruth& truth,
                                const CameraModel& camera, const RectMm& sample, const Image* ideal,
                                double texture_scale) {
   TruthErrors e;

@@ -4,8 +4,8 @@
 // the ideal one.
 #include <vector>
 
-#include "core/ground_truth.hpp"
 #include "rectify/rectify_image.hpp"
+#include "truth/ground_truth.hpp"
 
 namespace btfkit::rectify {
 
@@ -21,7 +21,7 @@ double homography_error_px(const Eigen::Matrix3d& H, const Eigen::Matrix3d& H_tr
 
 // `texture_scale` multiplies the texture before the comparison (a merged bracket's radiance per
 // microsecond times the exposure of the frame whose ideal texture it is compared with).
-TruthErrors compare_with_truth(const RectifiedImage& r, const FrameTruth& truth,
+TruthErrors compare_with_truth(const RectifiedImage& r, const truth::FrameTruth& truth,
                                const CameraModel& true_camera, const RectMm& sample,
                                const Image* ideal_texture, double texture_scale = 1);
 

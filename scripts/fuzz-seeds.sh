@@ -2,7 +2,7 @@
 # Regenerates tests/fuzz/corpus/, the fuzz targets' seeds (docs/fuzzing.md), from what btfkit
 # itself writes for small simulated rigs: sessions, sets, models, cameras, radiometry, photos and
 # zips, plus the example rig files and small UBO2014 .btf files. Needs build/btfkit and
-# build/tests/test_core (scripts/build.sh), jq and zip. A few minutes; only for when a file format
+# build/tests/test_input (scripts/build.sh), jq and zip. A few minutes; only for when a file format
 # changes (the corpus is committed).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -113,5 +113,5 @@ cp small.jpg "bonn/tl030 pl090 tv015 pv000.jpg"
 zip -q -0 "$out/zip_archive/bonn-stored.zip" bonn/*.jpg
 zip -q -9 "$out/zip_archive/bonn-deflated.zip" bonn/*.jpg small.png
 # ubo_btf seeds: small UBO2014 .btf files from the tests' writer (tests/support/ubo_btf_writer.hpp).
-BTFKIT_FUZZ_SEED_DIR=$out/ubo_btf "$root/build/tests/test_core" "write the UBO2014 .btf fuzz seeds" >/dev/null
+BTFKIT_FUZZ_SEED_DIR=$out/ubo_btf "$root/build/tests/test_input" "write the UBO2014 .btf fuzz seeds" >/dev/null
 echo "fuzz-seeds: $(find "$out" -type f | wc -l) seeds, $(du -sh "$out" | cut -f1), in $out"

@@ -3,7 +3,7 @@
 #include <memory>
 #include <mutex>
 
-#include "core/ground_truth.hpp"
+#include "truth/ground_truth.hpp"
 
 namespace btfkit::sim {
 
@@ -28,7 +28,7 @@ acquisition::CaptureSummary run_sim_capture(const SimConfig& config, const std::
   // The truth writer starts with the first stored frame: by then the session writer has checked
   // the directory (no session there, or the one being resumed).
   std::once_flag truth_once;
-  std::unique_ptr<TruthWriter> truth;
+  std::unique_ptr<truth::TruthWriter> truth;
   acquisition::CaptureOptions o;
   o.resume = run.resume;
   o.progress = progress;
@@ -38,7 +38,7 @@ acquisition::CaptureSummary run_sim_capture(const SimConfig& config, const std::
   o.writer.format.transfer = config.sensor.transfer;
   o.writer.format.png_compression = 1;  // noisy frames: level 1 is ~20% faster than 3, <1% larger
   o.before_store = [&](const FrameRecord& r) {
-    std::call_once(truth_once, [&] { truth = std::make_unique<TruthWriter>(out_dir, rig.truth_header(), run.resume); });
+    std::call_once(truth_once, [&] { truth = std::make_unique<truth::TruthWriter>(out_dir, rig.truth_header(), run.resume); });
     rig.write_truth(r, *truth);
   };
   return acquisition::run_capture(rig.devices(), header, rig.board(), plan, out_dir, o);

@@ -200,8 +200,8 @@ Image SimRig::render(int cam, int led, const SensorConfig& sensor) {
   return renderer_.capture(light, hash_combine(config_.noise_seed ? config_.noise_seed : config_.seed, key));
 }
 
-TruthHeader SimRig::truth_header() const {
-  TruthHeader t;
+truth::TruthHeader SimRig::truth_header() const {
+  truth::TruthHeader t;
   t.texture = {scene_->board().sample, config_.truth_texels_per_mm};
   t.camera = true_models_.front();
   if (config_.camera.variation.any())
@@ -237,7 +237,7 @@ TruthHeader SimRig::truth_header() const {
   return t;
 }
 
-void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
+void SimRig::write_truth(const FrameRecord& r, truth::TruthWriter& truth) {
   const CameraPose& pose = true_poses_.at(size_t(r.view));
   std::shared_ptr<const TruthView> texels;
   {
@@ -280,7 +280,7 @@ void SimRig::write_truth(const FrameRecord& r, TruthWriter& truth) {
     const TextureFrame tf = truth_header().texture;
     ideal = Image(tf.width(), tf.height(), 3);
   }
-  FrameTruth t;
+  truth::FrameTruth t;
   t.frame = r.frame;
   t.homography = plane_homography(true_models_.at(size_t(camera_of_view(r.view))), pose);
   t.pose = pose;

@@ -17,11 +17,11 @@
 
 #include "acquisition/camera.hpp"
 #include "acquisition/capture_session.hpp"
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "sim/scene.hpp"
 #include "sim/sim_config.hpp"
 #include "sim/sim_devices.hpp"
+#include "truth/ground_truth.hpp"
 
 namespace btfkit::sim {
 
@@ -66,10 +66,10 @@ class SimRig {
   SimTurntable& turntable() { return turntable_; }
   const SimRigCamera& camera(int i) const { return *cameras_.at(size_t(i)); }
 
-  TruthHeader truth_header() const;
+  truth::TruthHeader truth_header() const;
   // Renders and stores the ground truth of a frame about to be stored (thread-safe: the capture
   // session's before_store hook, on the writer threads).
-  void write_truth(const FrameRecord& record, TruthWriter& truth);
+  void write_truth(const FrameRecord& record, truth::TruthWriter& truth);
 
  private:
   friend class SimRigCamera;

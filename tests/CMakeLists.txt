@@ -5,6 +5,16 @@ include(Catch)
 add_library(btfkit_catch_main OBJECT catch_main.cpp)
 target_link_libraries(btfkit_catch_main PUBLIC Catch2::Catch2)
 
+# Tests tagged [heavy] render dozens of full-size simulated photos to measure accuracy against the
+# truth (tone curves, the accuracy sets, light and camera calibration to their acceptance figures).
+# The AddressSanitizer tree does not register them: the release tree runs them, and their code
+# runs instrumented in the smaller tests of the same stages; there they were a quarter of the
+# sanitized suite's time (docs/fuzzing.md).
+set(btfkit_test_spec "")
+if(BTFKIT_SANITIZE STREQUAL "address")
+  set(btfkit_test_spec TEST_SPEC "~[heavy]")
+endif()
+
 # One test executable per module, sources mirroring the module folders; tests/support/ holds
 # header-only helpers. catch.hpp is precompiled once per suite: every test file includes it.
 function(btfkit_test_suite name)
@@ -22,10 +32,12 @@ function(btfkit_test_suite name)
   endif()
   # --warn NoTests: a test that matches nothing fails (a name CMake split would otherwise pass
   # without running).
-  catch_discover_tests(test_${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests)
+  catch_discover_tests(test_${name} ${btfkit_test_spec} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests)
 endfunction()
 
 btfkit_test_suite(core DEPS btfkit_core)
+btfkit_test_suite(truth DEPS btfkit_truth btfkit_core)
+btfkit_test_suite(input DEPS btfkit_input btfkit_model btfkit_core PkgConfig::LIBZIP)
 btfkit_test_suite(sim DEPS btfkit_sim btfkit_core)
 btfkit_test_suite(model DEPS btfkit_model btfkit_sim btfkit_core)
 btfkit_test_suite(rectify DEPS btfkit_rectify btfkit_sim btfkit_core)
@@ -41,8 +53,9 @@ foreach(device_test IN ITEMS
   add_test(NAME "acquisition: ${device_test}" COMMAND test_acquisition "${device_test}")
   set_tests_properties("acquisition: ${device_test}" PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()
-# btfkit_model: the CLI tests recompute what the command prints from the files it wrote.
-btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_model btfkit_core nlohmann_json::nlohmann_json)
+# btfkit_model: the CLI tests recompute what the command prints from the files it wrote; libzip:
+# they write Bonn zips (tests/support/zip_writer.hpp).
+btfkit_test_suite(cli RUNS_BINARY DEPS btfkit_model btfkit_truth btfkit_core nlohmann_json::nlohmann_json PkgConfig::LIBZIP)
 # Opt-in: the demo's report page in Chromium (tests/cli/test_report.cpp), a skip unless
 # BTFKIT_REPORT_PAGE names it.
 add_test(NAME "cli: the demo's report page loads in Chromium (set BTFKIT_REPORT_PAGE to run)"

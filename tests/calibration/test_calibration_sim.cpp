@@ -75,7 +75,7 @@ double worst_view_dir_error_deg(const calibration::CameraCalibration& cal, const
 
 }  // namespace
 
-TEST_CASE("calibration of rendered photos meets the acceptance figures", "[calibration][sim]") {
+TEST_CASE("calibration of rendered photos meets the acceptance figures", "[calibration][sim][heavy]") {
   const Capture& c = capture_of("calibration.json");
   const CameraModel& t = c.truth.camera;
   const auto cal = calibrate(c);

@@ -9,10 +9,10 @@
 
 #include "calibration/light_calibration.hpp"
 #include "core/error.hpp"
-#include "core/ground_truth.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/light_sim.hpp"
 #include "support/temp_dir.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using Catch::Matchers::Contains;
@@ -60,7 +60,7 @@ TEST_CASE("light calibration: bad photos are named and left out, the rest is cal
   sim::SimConfig c = test::light_sim_config(12, 4);
   sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
   const Session s = read_session(dir.path / "s");
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
   // The same rig with sphere 1 taken away.
   c.spheres->centres_mm = std::vector<Eigen::Vector3d>{c.sphere_centres().front()};
   sim::run_sim_capture(c, dir.path / "one", {.enabled = false});
@@ -69,7 +69,7 @@ TEST_CASE("light calibration: bad photos are named and left out, the rest is cal
   calibration::SessionLightPhotos in = calibration::session_light_photos(s, -1);
   REQUIRE(in.photos.size() == 12);
   const CameraModel& cam = s.header.cameras.front().model;
-  auto truth_of = [&](int led) -> const FrameTruth& {
+  auto truth_of = [&](int led) -> const truth::FrameTruth& {
     for (const auto& f : s.frames)
       if (f.light == led) return truth.frame(f.frame);
     throw Error("no frame");
@@ -179,7 +179,7 @@ TEST_CASE("light calibration: bad photos are named and left out, the rest is cal
   }
 }
 
-TEST_CASE("light calibration with one sphere: directions within 1 degree", "[lights][sim]") {
+TEST_CASE("light calibration with one sphere: directions within 1 degree", "[lights][sim][heavy]") {
   test::TempDir dir("lights-one");
   // Stated conditions: (a) a 300 mm dome whose nominal LED positions are within a few mm (the LED
   // is put at the nominal distance along its ray); (b) LEDs 5 m away, with no nominal at all (the
@@ -192,7 +192,7 @@ TEST_CASE("light calibration with one sphere: directions within 1 degree", "[lig
     const fs::path sd = dir.path / std::to_string(int(radius));
     sim::run_sim_capture(c, sd, {.enabled = false});
     const Session s = read_session(sd);
-    const GroundTruth truth = read_ground_truth(sd);
+    const truth::GroundTruth truth = truth::read_ground_truth(sd);
     const calibration::SessionLightPhotos in = calibration::session_light_photos(s, -1);
     calibration::LightCalibrationOptions o;
     o.spheres.count = 1;

@@ -11,11 +11,11 @@
 
 #include "acquisition/rig_file.hpp"
 #include "calibration/light_calibration.hpp"
-#include "core/ground_truth.hpp"
 #include "core/json_io.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/light_sim.hpp"
 #include "support/temp_dir.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 namespace fs = std::filesystem;
@@ -38,7 +38,7 @@ struct Errors {
 // Calibrates the session and compares with its truth.
 Errors calibrate_and_compare(const fs::path& session, calibration::LightCalibration* out = nullptr) {
   const Session s = read_session(session);
-  const GroundTruth truth = read_ground_truth(session);
+  const truth::GroundTruth truth = truth::read_ground_truth(session);
   const calibration::SessionLightPhotos in = calibration::session_light_photos(s, -1);
   const CameraModel& cam = s.header.camera(in.camera).model;
   calibration::LightCalibrationOptions o;
@@ -72,7 +72,7 @@ Errors calibrate_and_compare(const fs::path& session, calibration::LightCalibrat
     e.led.push_back(l.led);
     const auto frame = std::find_if(s.frames.begin(), s.frames.end(), [&](const FrameRecord& f) { return f.light == l.led; });
     REQUIRE(frame != s.frames.end());
-    const FrameTruth& ft = truth.frame(frame->frame);
+    const truth::FrameTruth& ft = truth.frame(frame->frame);
     REQUIRE(l.highlight_px.size() == cal.spheres.size());
     for (size_t k = 0; k < cal.spheres.size(); ++k)
       if (l.highlight_px[k] && ft.highlights_px[size_t(match[k])])
@@ -85,7 +85,7 @@ Errors calibrate_and_compare(const fs::path& session, calibration::LightCalibrat
 }  // namespace
 
 TEST_CASE("light calibration on simulated sphere captures: spheres, LED directions and positions against the truth",
-          "[lights][sim]") {
+          "[lights][sim][heavy]") {
   test::TempDir dir("lights-sim");
   // Two spheres on the board (the sim's default places, 79 mm apart along x).
   sim::SimConfig c = test::light_sim_config(12);
@@ -136,7 +136,7 @@ TEST_CASE("light calibration on a session of exposure brackets: each LED's brack
   bracket.dark_frames = 1;
   sim::run_sim_capture(c, dir.path / "s", {.enabled = false}, bracket);
   const Session s = read_session(dir.path / "s");
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
   REQUIRE(s.frames.size() == 6 * 3 + 3);  // three exposures per LED, a dark frame per exposure
   const calibration::SessionLightPhotos in = calibration::session_light_photos(s, -1);
   REQUIRE(in.photos.size() == 6);

@@ -88,7 +88,7 @@ double non_flatness(const rectify::RectifiedSet& set, const rectify::RectifiedRe
 }  // namespace
 
 TEST_CASE("radiometric calibration: LED intensities recovered, a second white tile flat within 1 % under every LED, "
-          "reflectance as the truth's", "[radiometry][sim]") {
+          "reflectance as the truth's", "[radiometry][sim][heavy]") {
   test::TempDir dir("radiometry-sim");
   const rectify::RectifiedSet white = capture_and_rectify(rig("white", 0), dir.path, "white");
   const calibration::RadiometryFitResult fit = calibration::fit_radiometry(white);
@@ -97,7 +97,7 @@ TEST_CASE("radiometric calibration: LED intensities recovered, a second white ti
   CHECK(fit.report.rms_percent < 0.5);
 
   // The truth's LED intensities, relative to their mean per channel, against the fit's.
-  const nlohmann::json truth_leds = read_ground_truth(dir.path / "white").header.extra["led_intensity_rgb"];
+  const nlohmann::json truth_leds = truth::read_ground_truth(dir.path / "white").header.extra["led_intensity_rgb"];
   Eigen::Vector3d mean_fit = Eigen::Vector3d::Zero(), mean_true = Eigen::Vector3d::Zero();
   for (const auto& l : model.leds)
     for (int c = 0; c < 3; ++c)
@@ -152,9 +152,9 @@ TEST_CASE("radiometric calibration: LED intensities recovered, a second white ti
   const rectify::RectifiedSet pebbles = capture_and_rectify(rig("pebbles", 9), dir.path, "pebbles", &model, 2);
   double ratio_sum = 0;
   long ratios = 0;
-  const GroundTruth truth = read_ground_truth(dir.path / "pebbles");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "pebbles");
   for (const auto& r : pebbles.records) {
-    const FrameTruth& ft = truth.frame(r.index);
+    const truth::FrameTruth& ft = truth.frame(r.index);
     const Image ideal = load_image(truth.dir / ft.texture_file), w = load_image(truth.dir / ft.white_file);
     const Image t = load_image(pebbles.dir / r.texture), m = load_image(pebbles.dir / r.mask);
     REQUIRE(t.width == ideal.width);

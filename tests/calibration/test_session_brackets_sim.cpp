@@ -9,10 +9,10 @@
 #include <cstdio>
 
 #include "calibration/session_brackets.hpp"
-#include "core/ground_truth.hpp"
 #include "rectify/batch.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 namespace fs = std::filesystem;
@@ -42,7 +42,7 @@ struct Textures {
   fs::path dir;
 };
 
-Textures rectify_inputs(const Session& s, const GroundTruth& truth, const calibration::SessionInputs& in,
+Textures rectify_inputs(const Session& s, const truth::GroundTruth& truth, const calibration::SessionInputs& in,
                         const fs::path& out, const rectify::RectifyOptions& options = {}) {
   rectify::RectifiedSetHeader h;
   h.source_kind = "session";
@@ -89,7 +89,7 @@ TEST_CASE("a bracketed session with dark frames rectifies to one radiance textur
   run.dark_frames = 2;
   sim::run_sim_capture(config, dir.path / "s", {.enabled = false}, run);
   const Session s = read_session(dir.path / "s");
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
   REQUIRE(s.frames.size() == 2 * (2 * 3 + 3 * 3));
 
   const calibration::SessionInputs merged_in = calibration::session_inputs(s, {});
@@ -123,7 +123,7 @@ TEST_CASE("a bracketed session with dark frames rectifies to one radiance textur
   std::vector<double> ideal, estimate_merged, estimate_equal;
   std::vector<std::vector<double>> estimate_single(kBracket.size());
   for (const auto& [index, rec] : merged.by_index) {
-    const FrameTruth& ft = truth.frame(index);
+    const truth::FrameTruth& ft = truth.frame(index);
     double t0 = 0;  // the ideal texture is the record's frame's, at its exposure
     for (const auto& src : rec.sources)
       if (src["frame"] == index) t0 = src["exposure_us"];

@@ -243,6 +243,33 @@ Figures figures(const btfkit::model::Tensor& R, const MeasuredSet& m) {
   return f;
 }
 
+// Bounds on the error of predicting the images of one light (or one view) left out of the model,
+// from outside the model: the full model's fit of those images (it saw them: a model without them
+// does not predict them better), and the values' own RMS (the error of predicting zero).
+struct HeldOutBounds {
+  double fit_rmse = 0, rms = 0;
+  long measured = 0;
+};
+
+HeldOutBounds held_out_bounds(const btfkit::model::Tensor& R, const MeasuredSet& m, bool light, long index) {
+  HeldOutBounds b;
+  double fit = 0, squares = 0;
+  for (long a = 0; a < (light ? m.views : m.lights); ++a) {
+    const size_t c = light ? m.cell(index, a) : m.cell(a, index);
+    if (m.texture[c].empty()) continue;
+    for (size_t t = 0; t < m.values; ++t) {
+      if (!m.valid[c][t]) continue;
+      const double d = m.texture[c][t];
+      fit += std::pow(R.data()[t + m.values * c] - d, 2);
+      squares += d * d;
+      ++b.measured;
+    }
+  }
+  b.fit_rmse = std::sqrt(fit / double(b.measured));
+  b.rms = std::sqrt(squares / double(b.measured));
+  return b;
+}
+
 // Largest absolute difference between an image and values in the same order, and the peak.
 std::pair<double, double> max_difference(const btfkit::Image& image, const std::vector<float>& values) {
   REQUIRE(image.pixels.size() == values.size());
@@ -292,9 +319,36 @@ TEST_CASE("btfkit build, synth and eval on a rectified simulated capture", "[cli
   CHECK(ev["images"] == 40);
   CHECK(ev["tensortextures"]["measured_values"].get<long>() == truth.measured);
   CHECK(ev["tensortextures"]["rmse"].get<double>() == Approx(truth.rmse).epsilon(1e-4));
-  CHECK(ev["held_out_lights"]["lights"].size() == 2);
-  CHECK(ev["held_out_views"]["views"].size() == 2);
-  CHECK(ev["held_out_views"]["rmse"].get<double>() > 0);
+  // Each left-out light (view) is predicted by a model that never saw it: its figure is above the
+  // full model's fit of the same images and, where it was interpolated, below their RMS (the
+  // error of predicting zero), counted over its measured values; the summary pools the rows. A
+  // direction outside the others' hull is clamped to its edge, with no such bound: here a low LED,
+  // predicted as its brighter neighbours, is further off than zero (0.124 against an RMS of 0.079).
+  int interpolated = 0;
+  for (const bool light : {true, false}) {
+    const std::string mode = light ? "lights" : "views";
+    const auto& held = ev["held_out_" + mode];
+    REQUIRE(held[mode].size() == 2);
+    double squares = 0;
+    long n = 0;
+    for (const auto& row : held[mode]) {
+      const long index = row[light ? "light" : "view"];
+      const HeldOutBounds bounds = held_out_bounds(R, measured, light, index);
+      const double rmse = row["rmse"];
+      INFO(mode << " " << index << ": held out " << rmse << ", full fit " << bounds.fit_rmse << ", RMS " << bounds.rms);
+      CHECK(row["measured_values"] == bounds.measured);
+      CHECK(rmse > bounds.fit_rmse);
+      if (!row["clamped"].get<bool>()) {
+        CHECK(rmse < bounds.rms);
+        ++interpolated;
+      }
+      squares += rmse * rmse * double(bounds.measured);
+      n += bounds.measured;
+    }
+    CHECK(held["measured_values"] == n);
+    CHECK(held["rmse"].get<double>() == Approx(std::sqrt(squares / double(n))).epsilon(1e-6));
+  }
+  CHECK(interpolated >= 1);
   const Result y = run("synth " + m + " --view 30,45 --light 20,100 --out " + (dir.path / "t.exr").string(), dir.path);
   REQUIRE(y.code == 0);
   {

@@ -11,13 +11,13 @@
 #include <nlohmann/json.hpp>
 
 #include "core/board.hpp"
-#include "core/ground_truth.hpp"
 #include "core/image.hpp"
 #include "core/json_io.hpp"
 #include "core/session.hpp"
 #include "support/median.hpp"
 #include "support/run_btfkit.hpp"
 #include "support/temp_dir.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using Catch::Matchers::Contains;
@@ -37,7 +37,7 @@ Eigen::Vector2d true_pixel(const Eigen::Matrix3d& H, const CameraModel& cam, con
 
 }  // namespace
 
-TEST_CASE("btfkit detect lists the board's tags with refined corners where the truth puts them", "[cli][detect]") {
+TEST_CASE("btfkit detect lists the board's tags with refined corners where the truth puts them", "[cli][detect][heavy]") {
   test::TempDir dir("detect");
   // The rectification accuracy set (docs/rectify.md), one LED: 13 views to 65 degrees.
   REQUIRE(test::run_btfkit("sim --config " + std::string(BTFKIT_SOURCE_DIR) + "/examples/sim/rectify-accuracy.json --lights 1 --out " +
@@ -45,7 +45,7 @@ TEST_CASE("btfkit detect lists the board's tags with refined corners where the t
                            dir.path)
               .code == 0);
   const Session s = read_session(dir.path / "s");
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
   const Board board = load_board(dir.path / "s" / "board.json");
   std::vector<double> errors;
   for (const FrameRecord& f : s.frames) {
@@ -87,16 +87,48 @@ TEST_CASE("btfkit detect lists the board's tags with refined corners where the t
   CHECK(errors.size() == 13 * board.tags.size() * 4);
   CHECK(test::median(errors) <= 0.03);  // 0.0190 px measured, as bench/rectify_accuracy measures rectify's
 
-  // The text report and the picture.
+}
+
+// The same on a small photo (640 x 480, the simulator's default lens), cheap enough for the
+// sanitizer tree: the tags and their refined corners, the text report and the picture.
+TEST_CASE("btfkit detect on a small simulated photo: the board's tags, the text report and the picture", "[cli][detect]") {
+  test::TempDir dir("detect-small");
+  REQUIRE(test::run_btfkit("sim --views 1 --lights 1 --supersampling 3 --out " + (dir.path / "s").string() + " -q", dir.path).code == 0);
+  const Session s = read_session(dir.path / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
+  const Board board = load_board(dir.path / "s" / "board.json");
+  REQUIRE(s.frames.size() == 1);
   const fs::path photo = s.dir / s.frames.front().file;
+  const CameraModel& cam = truth.header.camera_of(s.frames.front().camera);
+  write_json_file(dir.path / "camera.json", json(cam));
+  const auto r = test::run_btfkit("detect " + photo.string() + " --camera " + (dir.path / "camera.json").string() + " --board " +
+                                      (dir.path / "s" / "board.json").string() + " --json",
+                                  dir.path);
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  const json report = json::parse(r.out)["images"][0];
+  CHECK(report["tags"].size() == board.tags.size());
+  CHECK(report["board"]["verdict"] == "accepted");
+  const Eigen::Matrix3d& H = truth.frame(s.frames.front().frame).homography;
+  for (const auto& t : report["tags"]) {
+    CHECK(t["used"] == true);
+    const BoardTag* tag = board.find_tag(t["id"]);
+    REQUIRE(tag);
+    for (size_t k = 0; k < 4; ++k) {
+      const Eigen::Vector2d got(t["refined_px"][k][0].get<double>(), t["refined_px"][k][1].get<double>());
+      CHECK((got - true_pixel(H, cam, tag->corners_mm[k])).norm() < 0.3);
+    }
+  }
+
+  // The text report and the picture.
   const auto text = test::run_btfkit("detect " + photo.string() + " --board " + (dir.path / "s" / "board.json").string() +
                                          " --draw " + (dir.path / "d.png").string(),
                                      dir.path);
   CHECK(text.code == 0);
   CHECK_THAT(text.out, Contains("16 tags detected") && Contains("rectify would accept it") && Contains("decoded as linear"));
   const Image drawn = load_image(dir.path / "d.png");
-  CHECK(drawn.width == 1280);
-  CHECK(drawn.height == 960);
+  CHECK(drawn.width == 640);
+  CHECK(drawn.height == 480);
   long red = 0;  // the detector's quads
   for (size_t k = 0; k < size_t(drawn.width) * size_t(drawn.height); ++k)
     red += drawn.pixels[3 * k] > 0.8f && drawn.pixels[3 * k + 1] < 0.2f && drawn.pixels[3 * k + 2] < 0.2f;

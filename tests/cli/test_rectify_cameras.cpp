@@ -145,7 +145,7 @@ TEST_CASE("btfkit rectify flags a photo whose nominal view direction is off (a w
   CHECK(json::parse(loose.out)["view_directions"]["flagged"] == 0);
 }
 
-TEST_CASE("btfkit build: measured view directions predict a second capture better than nominal ones", "[cli][model][cameras]") {
+TEST_CASE("btfkit build: measured view directions predict a second capture better than nominal ones", "[cli][model][cameras][heavy]") {
   // A rig whose cameras sit about 8 mm (1 degree) off their nominal places; 24 views on two rings
   // (10 degrees apart, 15-26 degrees around), one LED; a second capture (another seed: the rig
   // set up again) at 8 views between the rings. docs/model.md has the figures.

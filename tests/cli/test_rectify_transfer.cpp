@@ -14,13 +14,13 @@
 #include <nlohmann/json.hpp>
 
 #include "core/board.hpp"
-#include "core/ground_truth.hpp"
 #include "core/json_io.hpp"
 #include "core/png_chunks.hpp"
 #include "core/session.hpp"
 #include "support/median.hpp"
 #include "support/run_btfkit.hpp"
 #include "support/temp_dir.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using Catch::Matchers::Contains;
@@ -66,7 +66,7 @@ Run rectify(const fs::path& dir, const std::string& out, const std::string& extr
   run.result = test::run_btfkit(rectify_photos(dir, out) + " --camera " + (dir / "camera.json").string() + " --texels-per-mm 1 -q " + extra, dir);
   if (run.result.code != 0) return run;
   const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir / "s");
   const RectMm sample = load_board(dir / "s" / "board.json").sample;
   std::map<long, double> by_index;  // records are appended as photos finish
   std::ifstream records(dir / out / "records.jsonl");

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -131,6 +132,35 @@ TEST_CASE("undistort rejects points it cannot invert", "[camera]") {
   REQUIRE_THROWS_WITH(c.undistort({0.45, 0}), Contains("fold"));
   // Inside the monotone region the same model inverts fine.
   CHECK((c.distort(c.undistort({0.3, 0.1})) - Vector2d(0.3, 0.1)).norm() < 1e-14);
+}
+
+TEST_CASE("distort is distort_normalized, and Newton's Jacobian is its derivative (rational model)", "[camera]") {
+  btfkit::CameraModel c = realistic_camera();
+  // Every coefficient non-zero, the denominator too (OpenCV's rational model); the points reach
+  // past the image's corners (normalised radius 0.8) in every quadrant.
+  c.distortion = {0.4, -0.3, 0.05, 1e-3, -5e-4, 0.7, -0.2, 0.03};  // k1 k2 k3 p1 p2 k4 k5 k6
+  REQUIRE(c.distortion.is_rational());
+  const std::array<double, 8> d = c.distortion.opencv_order();
+  for (const Vector2d& p : {Vector2d(0, 0), Vector2d(0.3, -0.4), Vector2d(-0.55, 0.2), Vector2d(0.05, 0.6),
+                            Vector2d(-0.7, -0.45), Vector2d(0.9, 0.1)}) {
+    INFO("p = (" << p.x() << ", " << p.y() << ")");
+    Vector2d direct;
+    btfkit::distort_normalized<double>(d.data(), p.x(), p.y(), direct.x(), direct.y());
+    CHECK(c.distort(p) == direct);  // the one formula, to the last bit
+    Eigen::Matrix2d jacobian;
+    CHECK(c.distort(p, jacobian) == direct);  // Newton's residual is distort's too
+    // Central differences: truncation h^2 |f'''| / 6 ~ 1e-10 |f'''| and rounding eps / h ~ 2e-11
+    // for h = 1e-5 (measured: 3e-11), both far under the 1e-7 allowed (relative to the largest
+    // entry, about 1); the smallest terms, the tangential ones, move entries by 3e-4 and more.
+    constexpr double h = 1e-5;
+    Eigen::Matrix2d numeric;
+    numeric.col(0) = (c.distort(p + Vector2d(h, 0)) - c.distort(p - Vector2d(h, 0))) / (2 * h);
+    numeric.col(1) = (c.distort(p + Vector2d(0, h)) - c.distort(p - Vector2d(0, h))) / (2 * h);
+    INFO("jacobian\n" << jacobian << "\nnumeric\n" << numeric);
+    CHECK((jacobian - numeric).cwiseAbs().maxCoeff() <= 1e-7 * jacobian.cwiseAbs().maxCoeff());
+    // And Newton with it inverts the rational model.
+    CHECK((c.undistort(c.distort(p)) - p).norm() < 1e-12);
+  }
 }
 
 TEST_CASE("project with zero distortion is the pinhole closed form", "[camera]") {

@@ -17,9 +17,7 @@
 #include "core/output_paths.hpp"
 #include "core/parallel.hpp"
 #include "core/texture_frame.hpp"
-#include "core/zip_archive.hpp"
 #include "support/temp_dir.hpp"
-#include "support/zip_writer.hpp"
 
 using namespace btfkit;
 using Catch::Matchers::Contains;
@@ -59,14 +57,6 @@ std::string png_claiming(std::uint32_t width, std::uint32_t height) {
   return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", idat) + chunk("IEND", "");
 }
 
-// Overwrites the uncompressed size of every entry (local and central headers) with `claim`.
-void claim_size(std::string& zip, std::uint32_t claim) {
-  auto put_le = [&](size_t at) {
-    for (int k = 0; k < 4; ++k) zip[at + size_t(k)] = char((claim >> (8 * k)) & 0xff);
-  };
-  for (size_t p = 0; (p = zip.find("PK\x03\x04", p)) != std::string::npos; p += 4) put_le(p + 22);
-  for (size_t p = 0; (p = zip.find("PK\x01\x02", p)) != std::string::npos; p += 4) put_le(p + 24);
-}
 
 }  // namespace
 
@@ -95,22 +85,6 @@ TEST_CASE("a truncated JPEG is an error, not a photo grey where the data stopped
   CHECK_THROWS_WITH(load_image(dir / "cut.jpg"), Contains("cut.jpg") && Contains("Premature end of JPEG file") &&
                                                      Contains("damaged or truncated"));
   CHECK_THROWS_WITH(decode_image(bytes.substr(0, bytes.size() * 2 / 3), "z/cut.jpg"), Contains("z/cut.jpg"));
-}
-
-TEST_CASE("zip entries that claim gigabytes or inflate like a bomb are refused before reading", "[core][hostile][zip]") {
-  test::TempDir dir("hostile-zip");
-  test::write_zip(dir / "z.zip", {{"zeros.bin", std::string(1 << 16, '\0')}});
-  std::string zip = test::slurp(dir / "z.zip");
-  std::string claims_2g = zip, claims_500m = zip;
-  claim_size(claims_2g, 1u << 31);
-  claim_size(claims_500m, 500u << 20);
-  std::ofstream(dir / "2g.zip", std::ios::binary) << claims_2g;
-  std::ofstream(dir / "500m.zip", std::ios::binary) << claims_500m;
-  CHECK_THROWS_WITH(ZipArchive(dir / "2g.zip").read("zeros.bin"),
-                    Contains("2g.zip: zeros.bin: claims 2147483648 bytes, more than the 1073741824"));
-  CHECK_THROWS_WITH(ZipArchive(dir / "500m.zip").read("zeros.bin"), Contains("500m.zip: zeros.bin: inflates") &&
-                                                                         Contains("-fold, more than 1000"));
-  CHECK(ZipArchive(dir / "z.zip").read("zeros.bin").size() == 1 << 16);
 }
 
 TEST_CASE("a device that never ends is refused after kMaxStreamBytes", "[core][hostile]") {

@@ -9,7 +9,6 @@
 #include "acquisition/rig_file.hpp"
 #include "core/board.hpp"
 #include "core/camera_model.hpp"
-#include "core/ground_truth.hpp"
 #include "core/json_io.hpp"
 #include "core/radiometry_model.hpp"
 #include "core/session.hpp"
@@ -18,6 +17,7 @@
 #include "sim/calibration_truth.hpp"
 #include "sim/sim_config.hpp"
 #include "tests/fuzz/fuzz_support.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 namespace fs = std::filesystem;
@@ -40,7 +40,7 @@ const std::vector<Reader> kReaders = {
      [](const fs::path& d) { read_session(d, {.check_files = false}); }},
     {"read_rectified_set", {"manifest.json", "records.jsonl"},
      [](const fs::path& d) { rectify::read_rectified_set(d, false); }},
-    {"read_ground_truth", {"truth/truth.json", "truth/frames.jsonl"}, [](const fs::path& d) { read_ground_truth(d); }},
+    {"truth::read_ground_truth", {"truth/truth.json", "truth/frames.jsonl"}, [](const fs::path& d) { truth::read_ground_truth(d); }},
     {"read_calibration_truth", {"truth.json", "board.json"}, [](const fs::path& d) { sim::read_calibration_truth(d); }},
     {"read_rig_file", {"rig.json", "camera.json", "board.json", "lights.lp"},
      [](const fs::path& d) { acquisition::read_rig_file(d / "rig.json"); }},

@@ -11,13 +11,13 @@
 
 #include "core/direction.hpp"
 #include "core/error.hpp"
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "rectify/batch.hpp"
 #include "rectify/pose.hpp"
 #include "rectify/view_directions.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using namespace btfkit::rectify;
@@ -40,11 +40,11 @@ sim::SimConfig rig_config() {
 struct Capture {
   test::TempDir dir{"rectify-cameras"};
   Session session;
-  GroundTruth truth;
+  truth::GroundTruth truth;
   explicit Capture(const sim::SimConfig& c) {
     sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
     session = read_session(dir.path / "s");
-    truth = read_ground_truth(dir.path / "s");
+    truth = truth::read_ground_truth(dir.path / "s");
   }
   // Rectifies every frame; `shared`: one model for every camera instead of each camera's own.
   BatchSummary rectify(const std::string& out, const std::optional<CameraModel>& shared = std::nullopt,

@@ -6,12 +6,12 @@
 
 #include <catch2/catch.hpp>
 
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "rectify/batch.hpp"
 #include "rectify/truth_check.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using namespace btfkit::rectify;
@@ -23,7 +23,7 @@ namespace {
 struct SimSet {
   test::TempDir dir{"rectify-sim"};
   Session session;
-  GroundTruth truth;
+  truth::GroundTruth truth;
   SimSet() {
     sim::SimConfig c = test::small_sim_config();
     c.material.name = "coins";
@@ -37,7 +37,7 @@ struct SimSet {
     c.truth_texels_per_mm = 4;
     sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
     session = read_session(dir.path / "s");
-    truth = read_ground_truth(dir.path / "s");
+    truth = truth::read_ground_truth(dir.path / "s");
   }
 };
 
@@ -64,7 +64,7 @@ Scores score(const RectifyOptions& o) {
   for (const auto& rec : s.session.frames) {
     const RectifiedImage res = r.rectify(load_image(s.session.dir / rec.file));
     out.accepted += res.quality.accepted;
-    const FrameTruth& t = s.truth.frame(rec.frame);
+    const truth::FrameTruth& t = s.truth.frame(rec.frame);
     const Image ideal = load_image(s.truth.dir / t.texture_file);
     const TruthErrors e = compare_with_truth(res, t, cam, s.session.board.sample, &ideal);
     out.corners.insert(out.corners.end(), e.corner_errors_px.begin(), e.corner_errors_px.end());
@@ -75,7 +75,7 @@ Scores score(const RectifyOptions& o) {
 }
 
 // Paints a grey rectangle over the image of a board region (an occluder in front of the board).
-void occlude(Image& img, const FrameTruth& t, const CameraModel& cam, const BoardTag& tag, double fraction) {
+void occlude(Image& img, const truth::FrameTruth& t, const CameraModel& cam, const BoardTag& tag, double fraction) {
   Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
   for (const auto& c : tag.corners_mm) {
     const Eigen::Vector2d p = project_board_point(t.homography, &cam, c);
@@ -90,7 +90,7 @@ void occlude(Image& img, const FrameTruth& t, const CameraModel& cam, const Boar
 
 }  // namespace
 
-TEST_CASE("rectification meets its accuracy bounds against ground truth", "[rectify][truth]") {
+TEST_CASE("rectification meets its accuracy bounds against ground truth", "[rectify][truth][heavy]") {
   RectifyOptions btfkit_default;
   const Scores ours = score(btfkit_default);
   RectifyOptions dlt_only = btfkit_default;
@@ -119,7 +119,7 @@ TEST_CASE("rectification meets its accuracy bounds against ground truth", "[rect
   const CameraModel& cam = s.session.header.cameras[0].model;
   std::vector<double> floor_psnr;
   for (const auto& rec : s.session.frames) {
-    const FrameTruth& t = s.truth.frame(rec.frame);
+    const truth::FrameTruth& t = s.truth.frame(rec.frame);
     const WarpResult w = warp_to_texture(load_image(s.session.dir / rec.file), t.homography, &cam, s.truth.header.texture);
     RectifiedImage perfect;
     perfect.homography = t.homography;
@@ -152,7 +152,7 @@ TEST_CASE("partly occluded tags: accepted, still accurate", "[rectify][robust]")
   const SimSet& s = sim_set();
   const CameraModel& cam = s.session.header.cameras[0].model;
   const auto& rec = s.session.frames[2];
-  const FrameTruth& t = s.truth.frame(rec.frame);
+  const truth::FrameTruth& t = s.truth.frame(rec.frame);
   Image img = load_image(s.session.dir / rec.file);
   for (int i = 0; i < 4; ++i) occlude(img, t, cam, s.session.board.tags[size_t(i)], 0.5);
   Rectifier r(s.session.board, cam, s.truth.header.texture, {});
@@ -168,7 +168,7 @@ TEST_CASE("fewer usable tags than the minimum: rejected, with the reason", "[rec
   const SimSet& s = sim_set();
   const CameraModel& cam = s.session.header.cameras[0].model;
   const auto& rec = s.session.frames[0];
-  const FrameTruth& t = s.truth.frame(rec.frame);
+  const truth::FrameTruth& t = s.truth.frame(rec.frame);
   Image img = load_image(s.session.dir / rec.file);
   for (size_t i = 3; i < s.session.board.tags.size(); ++i) occlude(img, t, cam, s.session.board.tags[i], 1.0);
   Rectifier r(s.session.board, cam, s.truth.header.texture, {});

@@ -6,11 +6,11 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "rectify/batch.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using namespace btfkit::rectify;
@@ -24,7 +24,7 @@ namespace {
 struct Capture {
   test::TempDir dir{"stage-verdicts"};
   Session session;
-  GroundTruth truth;
+  truth::GroundTruth truth;
   Capture() {
     sim::SimConfig c = test::small_sim_config();
     c.camera.width = 640;
@@ -34,7 +34,7 @@ struct Capture {
     c.dome.layout = {2, 30, {}};
     sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
     session = read_session(dir.path / "s");
-    truth = read_ground_truth(dir.path / "s");
+    truth = truth::read_ground_truth(dir.path / "s");
   }
 };
 
@@ -107,7 +107,7 @@ TEST_CASE("rectify: a warp that cannot be done is a verdict, not an exception", 
 TEST_CASE("batch: a failed truth comparison keeps the accepted texture and says why", "[rectify][verdict][batch]") {
   const Capture& c = capture();
   REQUIRE(c.session.frames.size() == 2);
-  GroundTruth truth = c.truth;
+  truth::GroundTruth truth = c.truth;
   const long lost = c.session.frames[0].frame, kept = c.session.frames[1].frame;
   truth.frames.erase(lost);  // its truth record is missing: the comparison cannot be made
   test::TempDir out("stage-verdicts-truth");

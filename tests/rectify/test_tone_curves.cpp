@@ -8,13 +8,13 @@
 #include <string>
 #include <vector>
 
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "rectify/rectify_image.hpp"
 #include "rectify/truth_check.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/median.hpp"
 #include "support/sim_fixture.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using namespace btfkit::rectify;
@@ -26,7 +26,7 @@ namespace {
 struct CurvedSet {
   test::TempDir dir{"tone-curve"};
   Session session;
-  GroundTruth truth;
+  truth::GroundTruth truth;
   explicit CurvedSet(const std::string& tone_curve) {
     sim::SimConfig c = test::small_sim_config();
     c.camera.width = 960;
@@ -41,7 +41,7 @@ struct CurvedSet {
     c.truth_texels_per_mm = 1;
     sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
     session = read_session(dir.path / "s");
-    truth = read_ground_truth(dir.path / "s");
+    truth = truth::read_ground_truth(dir.path / "s");
   }
 };
 
@@ -74,7 +74,7 @@ void report(const std::string& what, const Result& r) {
 
 }  // namespace
 
-TEST_CASE("tone curves: decoded with the right curve the homography is within 0.01 px", "[rectify][tone]") {
+TEST_CASE("tone curves: decoded with the right curve the homography is within 0.01 px", "[rectify][tone][heavy]") {
   for (const auto& [curve, transfer] : std::vector<std::pair<std::string, std::string>>{
            {"srgb", "auto"}, {"gamma:1.8", "gamma:1.8"}, {"gamma:2.6", "gamma:2.6"}, {"linear", "linear"}}) {
     INFO(curve);
@@ -89,7 +89,7 @@ TEST_CASE("tone curves: decoded with the right curve the homography is within 0.
   }
 }
 
-TEST_CASE("tone curves: an unknown curve biases the corners until the edge shift is estimated", "[rectify][tone]") {
+TEST_CASE("tone curves: an unknown curve biases the corners until the edge shift is estimated", "[rectify][tone][heavy]") {
   for (const std::string curve : {"s-curve", "gamma:1.8", "linear"}) {
     INFO(curve);
     const CurvedSet s(curve);

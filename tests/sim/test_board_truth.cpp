@@ -8,19 +8,19 @@
 #include <Eigen/Geometry>
 #include <catch2/catch.hpp>
 
-#include "core/ground_truth.hpp"
 #include "core/image.hpp"
 #include "core/session.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
 #include "support/tag_detection.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 
 namespace {
 
 // Where the ground truth puts a board point in the (distorted) image.
-Eigen::Vector2d project(const GroundTruth& truth, long frame, const Eigen::Vector2d& mm) {
+Eigen::Vector2d project(const truth::GroundTruth& truth, long frame, const Eigen::Vector2d& mm) {
   const CameraModel& cam = truth.header.camera;
   const Eigen::Vector3d u = truth.frame(frame).homography * Eigen::Vector3d(mm.x(), mm.y(), 1);
   return cam.pixel_from_normalized(cam.distort(cam.normalized_from_pixel(u.hnormalized())));
@@ -42,7 +42,7 @@ struct CornerErrors {
 
 // Detects tags in a frame (linear values scaled to 8 bits: no tone curve, so blurred edges keep
 // their linear midpoint) and compares each corner with the ground truth.
-CornerErrors compare_frame(const Session& s, const GroundTruth& truth, const FrameRecord& rec) {
+CornerErrors compare_frame(const Session& s, const truth::GroundTruth& truth, const FrameRecord& rec) {
   CornerErrors out;
   for (const auto& d : test::detect_tag36h11(load_image(s.dir / rec.file))) {
     const BoardTag* tag = s.board.find_tag(d.id);
@@ -74,7 +74,7 @@ TEST_CASE("ground-truth homography maps board corners onto the detected tag corn
   c.dome.layout = {1, 0, {}};  // one LED overhead
   sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
   const Session s = read_session(dir.path / "s");
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
   std::vector<double> all;
   std::vector<Eigen::Vector2d> offsets;
   for (const auto& rec : s.frames) {
@@ -112,7 +112,7 @@ TEST_CASE("rendered tag edges lie where the ground truth puts them, without bias
   c.dome.layout = {1, 0, {}};
   sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
   const Session s = read_session(dir.path / "s");
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
   std::vector<double> errors, signed_errors;
   for (const auto& rec : s.frames) {
     const Image img = load_image(s.dir / rec.file);

@@ -10,12 +10,12 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "sim/sim_capture.hpp"
 #include "sim/sim_rig.hpp"
 #include "support/sim_fixture.hpp"
 #include "support/tag_detection.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 
@@ -121,7 +121,7 @@ TEST_CASE("sim camera variation: session and truth hold each camera's model, and
   c.camera.variation = some_variation();
   sim::run_sim_capture(c, dir / "s", {.enabled = false});
   const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir / "s");
   REQUIRE(s.header.cameras.size() == 3);
   REQUIRE(truth.header.cameras.size() == 3);
   for (int i = 0; i < 3; ++i) {
@@ -133,7 +133,7 @@ TEST_CASE("sim camera variation: session and truth hold each camera's model, and
   REQUIRE(s.frames.size() == 6);
   for (const auto& rec : s.frames) {
     const CameraModel model = c.camera.model_of(camera_index(rec.camera), c.seed);
-    const FrameTruth& t = truth.frame(rec.frame);
+    const truth::FrameTruth& t = truth.frame(rec.frame);
     CHECK(t.homography(2, 2) == Approx(1.0));
     for (const auto& tag : s.board.tags)
       for (const auto& corner : tag.corners_mm) {
@@ -156,7 +156,7 @@ TEST_CASE("sim camera variation: a camera's frames are rendered through its own 
   c.camera.variation.principal_px = 2;
   sim::run_sim_capture(c, dir / "s", {.enabled = false});
   const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir / "s");
   REQUIRE(s.frames.size() == 2);
   for (const auto& rec : s.frames) {
     const int cam = camera_index(rec.camera);

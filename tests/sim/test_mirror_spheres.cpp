@@ -12,7 +12,6 @@
 #include <nlohmann/json.hpp>
 
 #include "core/direction.hpp"
-#include "core/ground_truth.hpp"
 #include "core/image.hpp"
 #include "core/session.hpp"
 #include "sim/mirror_spheres.hpp"
@@ -21,6 +20,7 @@
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
 #include "support/temp_dir.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using namespace btfkit::sim;
@@ -56,11 +56,11 @@ std::map<long, std::string> checksums(const std::filesystem::path& dir) {
 std::vector<double> highlight_errors_px(const SimConfig& c, const std::filesystem::path& dir) {
   run_sim_capture(c, dir, {.enabled = false});
   const Session s = read_session(dir);
-  const GroundTruth truth = read_ground_truth(dir);
+  const truth::GroundTruth truth = truth::read_ground_truth(dir);
   const double r_px = c.spheres->radius_mm * truth.header.camera.fx / 430;
   std::vector<double> errors;
   for (const FrameRecord& f : s.frames) {
-    const FrameTruth& t = truth.frame(f.frame);
+    const truth::FrameTruth& t = truth.frame(f.frame);
     REQUIRE(t.highlights_px.size() == 2);
     REQUIRE(t.sphere_centres_px.size() == 2);
     const Image photo = load_image(s.dir / f.file);
@@ -150,8 +150,8 @@ TEST_CASE("mirror spheres: the silhouette is the sphere's tangent cone", "[sim][
   c.spheres->environment = 10;  // the mirror saturates everywhere; the board never does
   run_sim_capture(c, dir / "s", {.enabled = false});
   const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
-  const FrameTruth& t = truth.frame(0);
+  const truth::GroundTruth truth = truth::read_ground_truth(dir / "s");
+  const truth::FrameTruth& t = truth.frame(0);
   const CameraModel& cam = truth.header.camera;
   const Image photo = load_image(s.dir / s.frames[0].file);
   const Vector3d eye = t.pose.centre();
@@ -196,7 +196,7 @@ TEST_CASE("LED position jitter: nominal in the session, true in the truth and th
   c.sensor.noise = false;
   run_sim_capture(c, dir / "s", {.enabled = false});
   const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir / "s");
   const auto nominal_dirs = c.dome.layout.directions();
   const auto& true_pos = truth.header.extra.at("led_positions_mm");
   REQUIRE(true_pos.size() == 16);
@@ -216,7 +216,7 @@ TEST_CASE("LED position jitter: nominal in the session, true in the truth and th
   for (const FrameRecord& r : s.frames) {
     if (r.frame != 0 && r.frame != 7) continue;
     const long frame = r.frame;
-    const FrameTruth& t = truth.frame(frame);
+    const truth::FrameTruth& t = truth.frame(frame);
     const Vector3d p(true_pos[size_t(r.light)][0].get<double>(), true_pos[size_t(r.light)][1].get<double>(),
                      true_pos[size_t(r.light)][2].get<double>());
     CHECK((t.light_pos_mm - p).norm() < 1e-12);  // turntable at 0: sample frame = rig frame
@@ -253,7 +253,7 @@ TEST_CASE("mirror spheres: none configured changes nothing", "[sim][spheres]") {
   run_sim_capture(plain, dir / "plain", {.enabled = false});
   run_sim_capture(empty, dir / "empty", {.enabled = false});
   CHECK(checksums(dir / "plain") == checksums(dir / "empty"));
-  const GroundTruth a = read_ground_truth(dir / "plain"), b = read_ground_truth(dir / "empty");
+  const truth::GroundTruth a = truth::read_ground_truth(dir / "plain"), b = truth::read_ground_truth(dir / "empty");
   CHECK(a.header.extra == b.header.extra);
   CHECK_FALSE(a.header.extra.contains("led_positions_mm"));
   for (const auto& [frame, t] : a.frames) {
@@ -322,7 +322,7 @@ TEST_CASE("bloom spreads a fraction of the energy above full scale", "[sim][sphe
 }
 
 TEST_CASE("truth records: highlights and sphere centres, null when hidden", "[sim][spheres]") {
-  FrameTruth t;
+  truth::FrameTruth t;
   t.texture_file = "textures/000000.exr";
   const nlohmann::json plain = t;
   CHECK_FALSE(plain.contains("highlights_px"));  // older readers and records: absent
@@ -330,10 +330,10 @@ TEST_CASE("truth records: highlights and sphere centres, null when hidden", "[si
   t.sphere_centres_px = {Vector2d(1, 2), Vector2d(3, 4)};
   const nlohmann::json j = t;
   CHECK(j["highlights_px"][1].is_null());
-  const FrameTruth back = j.get<FrameTruth>();
+  const truth::FrameTruth back = j.get<truth::FrameTruth>();
   REQUIRE(back.highlights_px.size() == 2);
   CHECK(*back.highlights_px[0] == Vector2d(10.25, 20.5));
   CHECK_FALSE(back.highlights_px[1]);
   CHECK(back.sphere_centres_px == t.sphere_centres_px);
-  CHECK(plain.get<FrameTruth>().highlights_px.empty());
+  CHECK(plain.get<truth::FrameTruth>().highlights_px.empty());
 }

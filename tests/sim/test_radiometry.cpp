@@ -11,10 +11,10 @@
 #include <nlohmann/json.hpp>
 
 #include "core/direction.hpp"
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using Eigen::Vector3d;
@@ -41,7 +41,7 @@ double correlation(const Image& a, const Image& b) {
 // What a Lambertian surface of albedo `albedo` at `p` gives, in frame units without black and
 // dark current, lit by the frame's LED (its true RGB factor, beam cos^m about the axis towards the
 // origin, 1/r^2, cos of incidence on z) and seen along `ray` from the true camera (cos^n).
-double lambert_value(const sim::SimConfig& c, const GroundTruth& g, const FrameTruth& t, int led, int ch,
+double lambert_value(const sim::SimConfig& c, const truth::GroundTruth& g, const truth::FrameTruth& t, int led, int ch,
                      const Vector3d& p, const Vector3d& ray, double albedo) {
   const double nominal = c.dome.intensity * kPi * c.dome.radius_mm * c.dome.radius_mm;
   const double rgb = g.header.extra.at("led_intensity_rgb").at(size_t(led)).at(size_t(ch)).get<double>();
@@ -106,7 +106,7 @@ TEST_CASE("radiometry: dark frames hold the black level and dark current, Poisso
   run.dark_frames = 2;
   sim::run_sim_capture(c, dir / "s", {.enabled = false}, run);
   const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir / "s");
   // dark[view][exposure] = the view's dark frames, in order.
   std::map<int, std::map<double, std::vector<Image>>> dark;
   for (const auto& f : s.frames)
@@ -188,7 +188,7 @@ TEST_CASE("radiometry: a white scene's photo and truth follow the closed form of
   run.dark_frames = 1;
   sim::run_sim_capture(c, dir / "s", {.enabled = false}, run);
   const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir / "s");
   const nlohmann::json& x = truth.header.extra;
   CHECK(x.at("white_albedo") == c.material.white_albedo);
   CHECK(x.at("beam_exponent") == c.dome.beam_exponent);
@@ -206,7 +206,7 @@ TEST_CASE("radiometry: a white scene's photo and truth follow the closed form of
   for (const auto& f : s.frames) {
     if (f.light < 0) continue;
     ++lit;
-    const FrameTruth& t = truth.frame(f.frame);
+    const truth::FrameTruth& t = truth.frame(f.frame);
     REQUIRE(t.white_file == "white/" + std::string(6 - std::to_string(f.frame).size(), '0') + std::to_string(f.frame) + ".exr");
     const Image ideal = load_image(truth.dir / t.texture_file), white = load_image(truth.dir / t.white_file);
     const Image photo = load_image(s.dir / f.file);
@@ -272,7 +272,7 @@ TEST_CASE("radiometry: a textured material's ideal texture is what the dark-subt
   run.dark_frames = 1;
   sim::run_sim_capture(c, dir / "s", {.enabled = false}, run);
   const Session s = read_session(dir / "s");
-  const GroundTruth truth = read_ground_truth(dir / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir / "s");
   const CameraModel& cam = truth.header.camera;
   const TextureFrame& tf = truth.header.texture;
   Image dark;
@@ -280,7 +280,7 @@ TEST_CASE("radiometry: a textured material's ideal texture is what the dark-subt
     if (f.light < 0) dark = load_image(s.dir / f.file);
   for (const auto& f : s.frames) {
     if (f.light < 0) continue;
-    const FrameTruth& t = truth.frame(f.frame);
+    const truth::FrameTruth& t = truth.frame(f.frame);
     CHECK(t.white_file.empty());
     const Image photo = load_image(s.dir / f.file), tex = load_image(truth.dir / t.texture_file);
     double sum_abs = 0, sum_photo = 0, sum = 0;

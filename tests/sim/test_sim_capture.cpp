@@ -6,10 +6,10 @@
 
 #include "core/direction.hpp"
 #include "core/error.hpp"
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 namespace fs = std::filesystem;
@@ -27,13 +27,13 @@ TEST_CASE("sim capture: a complete session with ground truth for every frame", "
   CHECK(summary.captured == 6);
   CHECK(summary.planned == 6);
   const Session s = read_session(dir.path / "s", {.check_files = true, .verify_checksums = true});
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
   REQUIRE(s.frames.size() == 6);
   REQUIRE(truth.frames.size() == 6);
   CHECK(s.header.views.size() == 3);
   CHECK(s.header.lights.size() == 2);
   for (const auto& rec : s.frames) {
-    const FrameTruth& t = truth.frame(rec.frame);
+    const truth::FrameTruth& t = truth.frame(rec.frame);
     CHECK(rec.view == int(rec.frame / 2));
     CHECK(rec.light == int(rec.frame % 2));
     // The nominal view is within the rig's jitter of the true one.
@@ -84,8 +84,8 @@ TEST_CASE("sim capture: the ideal texture is what the photo shows at each texel"
   c.truth_texels_per_mm = 2;  // a texel covers ~2.4 px: both are averages over similar areas
   sim::run_sim_capture(c, dir.path / "s", {.enabled = false});
   const Session s = read_session(dir.path / "s");
-  const GroundTruth truth = read_ground_truth(dir.path / "s");
-  const FrameTruth& t = truth.frame(0);
+  const truth::GroundTruth truth = truth::read_ground_truth(dir.path / "s");
+  const truth::FrameTruth& t = truth.frame(0);
   const Image photo = load_image(s.dir / s.frames[0].file);
   const Image tex = load_image(truth.dir / t.texture_file);
   const CameraModel& cam = truth.header.camera;

@@ -4,11 +4,11 @@
 
 #include <catch2/catch.hpp>
 
-#include "core/ground_truth.hpp"
 #include "core/session.hpp"
 #include "sim/sim_capture.hpp"
 #include "support/sim_fixture.hpp"
 #include "support/temp_dir.hpp"
+#include "truth/ground_truth.hpp"
 
 using namespace btfkit;
 using Catch::Matchers::Contains;
@@ -53,7 +53,7 @@ TEST_CASE("sim rig: a lost device ends the run, resume completes it with every f
   CHECK(s.already_present == 4);
   CHECK(s.captured == 2);
   CHECK(checksums(dir / "s") == checksums(dir / "clean"));
-  CHECK(read_ground_truth(dir / "s").frames.size() == 6);
+  CHECK(truth::read_ground_truth(dir / "s").frames.size() == 6);
 }
 
 TEST_CASE("sim rig: resume refuses another plan, and a stop request ends the run cleanly", "[sim][capture]") {

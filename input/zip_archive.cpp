@@ -1,4 +1,4 @@
-#include "core/zip_archive.hpp"
+#include "input/zip_archive.hpp"
 
 #include <algorithm>
 
@@ -6,7 +6,7 @@
 
 #include "core/error.hpp"
 
-namespace btfkit {
+namespace btfkit::input {
 
 ZipArchive::ZipArchive(const std::filesystem::path& path) : path_(path) {
   int code = 0;
@@ -59,4 +59,4 @@ std::string ZipArchive::read(const std::string& name) const {
   return bytes;
 }
 
-}  // namespace btfkit
+}  // namespace btfkit::input

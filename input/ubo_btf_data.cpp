@@ -1,4 +1,4 @@
-#include "model/ubo_btf_data.hpp"
+#include "input/ubo_btf_data.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,9 +9,9 @@
 #include "core/parallel.hpp"
 #include "model/blas.hpp"
 
-namespace btfkit::model {
+namespace btfkit::input {
 
-void decode_ubo_texels(const UboBtf& btf, long first, long count, float* out, Index ld) {
+void decode_ubo_texels(const UboBtf& btf, long first, long count, float* out, model::Index ld) {
   const long angles = btf.angles();
   const size_t channels = btf.channels.size();
   if (first < 0 || count < 0 || first + count > btf.texels() || ld < count * long(channels))
@@ -23,14 +23,14 @@ void decode_ubo_texels(const UboBtf& btf, long first, long count, float* out, In
   std::vector<float> decorrelated(size_t(count) * size_t(angles) * channels);
   for (size_t c = 0; c < channels; ++c) {
     const UboBtfChannel& ch = btf.channels[c];
-    const Index nc = ch.components;
-    blas::gemm_tn(count, angles, nc, ch.SxV.data() + first * nc, nc, ch.U.data(), nc,
+    const model::Index nc = ch.components;
+    model::blas::gemm_tn(count, angles, nc, ch.SxV.data() + first * nc, nc, ch.U.data(), nc,
                   decorrelated.data() + c * size_t(count) * size_t(angles), count);
   }
   std::vector<const float*> d(channels);
   for (long a = 0; a < angles; ++a) {
     for (size_t c = 0; c < channels; ++c) d[c] = decorrelated.data() + (c * size_t(angles) + size_t(a)) * size_t(count);
-    float* values = out + Index(a) * ld;
+    float* values = out + model::Index(a) * ld;
     ubo_undecorrelate(btf, d, count, values);
     // A log model of a damaged (or hostile) file can overflow: refused, never modelled.
     for (long i = 0; i < count * long(channels); ++i)
@@ -44,8 +44,8 @@ void decode_ubo_texels(const UboBtf& btf, long first, long count, float* out, In
   }
 }
 
-BtfData describe_ubo_btf(const UboBtf& btf) {
-  BtfData b;
+model::BtfData describe_ubo_btf(const UboBtf& btf) {
+  model::BtfData b;
   b.width = btf.width;
   b.height = btf.height;
   b.channels = int(btf.channels.size());
@@ -55,15 +55,15 @@ BtfData describe_ubo_btf(const UboBtf& btf) {
   return b;
 }
 
-BtfData assemble_ubo_btf(const UboBtf& btf, int threads) {
-  BtfData b = describe_ubo_btf(btf);
+model::BtfData assemble_ubo_btf(const UboBtf& btf, int threads) {
+  model::BtfData b = describe_ubo_btf(btf);
   const int lights = btf.lights(), views = btf.views();
-  const Index T = Index(btf.texels()) * b.channels;
+  const model::Index T = model::Index(btf.texels()) * b.channels;
   check_fits_in_memory(double(T) * lights * views * sizeof(float),
                        "the data tensor of " + btf.file.string() + " (" + std::to_string(T) + " texel values x " +
                            std::to_string(lights) + " lights x " + std::to_string(views) + " views)",
                        " (btfkit build can run out of core: --memory-limit, --out-of-core)");
-  b.D = Tensor::uninitialized({T, lights, views});
+  b.D = model::Tensor::uninitialized({T, lights, views});
   // Blocks of texels whose decorrelated values (texels x angles x channels) take about 16 MiB.
   const long per_block =
       std::clamp<long>((long(4) << 20) / std::max<long>(1, btf.angles() * b.channels), 1, 4096);
@@ -75,8 +75,8 @@ BtfData assemble_ubo_btf(const UboBtf& btf, int threads) {
   return b;
 }
 
-void UboBtfBlockSource::read(Index first, Tensor& block) {
-  const Index channels = Index(btf_.channels.size()), rows = block.dim(0);
+void UboBtfBlockSource::read(model::Index first, model::Tensor& block) {
+  const model::Index channels = model::Index(btf_.channels.size()), rows = block.dim(0);
   if (first % channels != 0 || (rows % channels != 0 && first + rows != texels()) || first + rows > texels() ||
       block.dim(1) != lights() || block.dim(2) != views())
     throw Error("UBO2014 BTF: rows " + std::to_string(first) + " to " + std::to_string(first + rows) +
@@ -90,4 +90,4 @@ void UboBtfBlockSource::read(Index first, Tensor& block) {
   });
 }
 
-}  // namespace btfkit::model
+}  // namespace btfkit::input

@@ -1,4 +1,4 @@
-#include "core/ubo_btf.hpp"
+#include "input/ubo_btf.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +12,7 @@
 #include "core/error.hpp"
 #include "core/image.hpp"
 
-namespace btfkit {
+namespace btfkit::input {
 namespace fs = std::filesystem;
 
 std::string ubo_color_model_name(UboColorModel m) {
@@ -325,4 +325,4 @@ void ubo_undecorrelate(const UboBtf& btf, const std::vector<const float*>& d, lo
   throw Error("UBO2014 BTF: colour model " + std::to_string(int(btf.color_model)) + " is not decoded");
 }
 
-}  // namespace btfkit
+}  // namespace btfkit::input

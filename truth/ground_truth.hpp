@@ -21,8 +21,10 @@
 #include "core/texture_frame.hpp"
 
 namespace btfkit {
-
 class JsonlAppender;
+}
+
+namespace btfkit::truth {
 
 struct TruthHeader {
   TextureFrame texture;   // frame of the ideal textures
@@ -91,4 +93,4 @@ struct GroundTruth {
 // last record wins.
 GroundTruth read_ground_truth(const std::filesystem::path& session_dir);
 
-}  // namespace btfkit
+}  // namespace btfkit::truth

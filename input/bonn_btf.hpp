@@ -9,7 +9,7 @@
 
 #include <Eigen/Core>
 
-namespace btfkit {
+namespace btfkit::input {
 
 struct BonnName {
   int theta_light = 0, phi_light = 0, theta_view = 0, phi_view = 0;  // degrees
@@ -33,4 +33,4 @@ BonnSet read_bonn_folder(const std::filesystem::path& dir);
 // the archive (the zips hold one material, often inside a folder named for it).
 BonnSet read_bonn_zip(const std::filesystem::path& zip_file, const std::vector<std::string>& entry_names);
 
-}  // namespace btfkit
+}  // namespace btfkit::input

@@ -1,4 +1,4 @@
-#include "core/ground_truth.hpp"
+#include "truth/ground_truth.hpp"
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
@@ -6,7 +6,7 @@
 #include "core/json_io.hpp"
 #include "core/jsonl_appender.hpp"
 
-namespace btfkit {
+namespace btfkit::truth {
 namespace fs = std::filesystem;
 
 namespace {
@@ -143,4 +143,4 @@ GroundTruth read_ground_truth(const fs::path& session_dir) {
   return g;
 }
 
-}  // namespace btfkit
+}  // namespace btfkit::truth

@@ -1,4 +1,4 @@
-#include "core/bonn_btf.hpp"
+#include "input/bonn_btf.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -7,7 +7,7 @@
 #include "core/direction.hpp"
 #include "core/error.hpp"
 
-namespace btfkit {
+namespace btfkit::input {
 
 std::optional<BonnName> parse_bonn_name(const std::string& name) {
   BonnName b;
@@ -87,4 +87,4 @@ BonnSet read_bonn_zip(const std::filesystem::path& zip_file, const std::vector<s
   return set;
 }
 
-}  // namespace btfkit
+}  // namespace btfkit::input

@@ -1,10 +1,10 @@
-// The data tensor of a UBO2014 .btf file (model/ubo_btf_data) against the definition: per texel,
+// The data tensor of a UBO2014 .btf file (input/ubo_btf_data) against the definition: per texel,
 // light and view, a plain double dot product of the stored factors, then Bonn's colour model.
 #include <catch2/catch.hpp>
 
 #include <cmath>
 
-#include "model/ubo_btf_data.hpp"
+#include "input/ubo_btf_data.hpp"
 #include "support/temp_dir.hpp"
 #include "support/ubo_btf_writer.hpp"
 
@@ -31,8 +31,8 @@ TEST_CASE("a .btf file's data tensor equals the factors' products, texel by texe
   test::UboBtfSpec s = test::random_ubo_spec(3, 4, 5, 4, {{2, 3}, {2, 1}, {4, 2}}, 11, 3);
   for (double& u : s.channels[0].U) u = 0.2 * u - 0.5;  // a log luminance in a plausible range
   test::write_ubo_btf(dir / "m.btf", s);
-  const UboBtf btf = read_ubo_btf(dir / "m.btf");
-  const model::BtfData data = model::assemble_ubo_btf(btf, 2);
+  const input::UboBtf btf = input::read_ubo_btf(dir / "m.btf");
+  const model::BtfData data = input::assemble_ubo_btf(btf, 2);
   REQUIRE(data.D.shape() == std::vector<model::Index>{5 * 4 * 3, 4, 3});
   CHECK(data.width == 5);
   CHECK(data.height == 4);
@@ -62,13 +62,13 @@ TEST_CASE("a .btf file's data tensor equals the factors' products, texel by texe
   SECTION("a block of texels decodes alone, into rows with a stride") {
     const long first = 7, count = 6, ld = count * 3 + 5;
     std::vector<float> out(size_t(ld * btf.angles()), -99.0f);
-    model::decode_ubo_texels(btf, first, count, out.data(), ld);
+    input::decode_ubo_texels(btf, first, count, out.data(), ld);
     for (long a = 0; a < btf.angles(); ++a) {
       for (long i = 0; i < count * 3; ++i)
         REQUIRE(out[size_t(a * ld + i)] == data.D.data()[(first * 3 + i) + data.D.dim(0) * a]);
       for (long i = count * 3; i < ld; ++i) REQUIRE(out[size_t(a * ld + i)] == -99.0f);  // untouched
     }
-    CHECK_THROWS_WITH(model::decode_ubo_texels(btf, 18, 3, out.data(), ld),
+    CHECK_THROWS_WITH(input::decode_ubo_texels(btf, 18, 3, out.data(), ld),
                       Catch::Contains("texels 18 to 21 are not a block of the file's 20"));
   }
   SECTION("a log luminance that overflows a float is refused, naming the texel, light and view") {
@@ -78,7 +78,7 @@ TEST_CASE("a .btf file's data tensor equals the factors' products, texel by texe
     big.channels[0].U.assign(big.channels[0].U.size(), 0);
     big.channels[0].U[size_t((2 * 4 + 1) * 3)] = 1;  // view 2, light 1
     test::write_ubo_btf(dir / "big.btf", big);
-    CHECK_THROWS_WITH(model::assemble_ubo_btf(read_ubo_btf(dir / "big.btf"), 2),
+    CHECK_THROWS_WITH(input::assemble_ubo_btf(input::read_ubo_btf(dir / "big.btf"), 2),
                       Catch::Contains("big.btf: decodes to a value that is not finite at texel (2, 1), light 1, view 2"));
   }
 }

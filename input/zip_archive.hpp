@@ -11,7 +11,7 @@
 
 struct zip;
 
-namespace btfkit {
+namespace btfkit::input {
 
 // An entry larger than this (1 GiB), or over 1 MiB and inflating more than kMaxZipRatio-fold, is
 // refused before it is read: a BTF image is neither.
@@ -41,4 +41,4 @@ class ZipArchive {
   mutable std::mutex mutex_;
 };
 
-}  // namespace btfkit
+}  // namespace btfkit::input

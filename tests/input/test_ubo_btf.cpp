@@ -1,4 +1,4 @@
-// Bonn UBO2014 .btf files (core/ubo_btf): the fields as written by tests/support/ubo_btf_writer.hpp
+// Bonn UBO2014 .btf files (input/ubo_btf): the fields as written by tests/support/ubo_btf_writer.hpp
 // in the documented layout, the colour models against their formulas, and damaged files.
 #include <catch2/catch.hpp>
 
@@ -9,7 +9,7 @@
 #include <random>
 
 #include "core/error.hpp"
-#include "core/ubo_btf.hpp"
+#include "input/ubo_btf.hpp"
 #include "support/temp_dir.hpp"
 #include "support/ubo_btf_writer.hpp"
 
@@ -32,7 +32,7 @@ UboBtfSpec known_spec() {
 
 std::string error_of(const std::filesystem::path& file) {
   try {
-    read_ubo_btf(file);
+    input::read_ubo_btf(file);
   } catch (const FileError& e) {
     return e.what();
   }
@@ -51,7 +51,7 @@ TEST_CASE("a UBO2014 .btf file reads back its header, directions and factors as 
   TempDir dir("ubo");
   const UboBtfSpec s = known_spec();
   test::write_ubo_btf(dir / "m.btf", s);
-  const UboBtf b = read_ubo_btf(dir / "m.btf");
+  const input::UboBtf b = input::read_ubo_btf(dir / "m.btf");
   CHECK(b.version == 4);
   CHECK(b.measurement_setup == "test dome");
   CHECK(b.image_sensor == "test camera");
@@ -94,7 +94,7 @@ TEST_CASE("a UBO2014 .btf file: older versions, the cosine flag, rotations and t
     UboBtfSpec s = known_spec();
     s.version = 1;
     test::write_ubo_btf(dir / "v1.btf", s);
-    const UboBtf b = read_ubo_btf(dir / "v1.btf");
+    const input::UboBtf b = input::read_ubo_btf(dir / "v1.btf");
     CHECK(b.version == 1);
     CHECK(b.xml.empty());
     CHECK(b.channel_names == std::vector<std::string>{"R", "G", "B"});
@@ -105,13 +105,13 @@ TEST_CASE("a UBO2014 .btf file: older versions, the cosine flag, rotations and t
     s.version = 2;
     s.cosine = true;
     test::write_ubo_btf(dir / "v2.btf", s);
-    CHECK(read_ubo_btf(dir / "v2.btf").cosine_in_data);
+    CHECK(input::read_ubo_btf(dir / "v2.btf").cosine_in_data);
   }
   SECTION("the rotations (the signature's final R) are read past") {
     UboBtfSpec s = known_spec();
     s.rotations = {{1, 0, 0, 0, 1, 0, 0, 0, 1}, {0, 1, 0, -1, 0, 0, 0, 0, 1}};
     test::write_ubo_btf(dir / "r.btf", s);
-    CHECK(read_ubo_btf(dir / "r.btf").channels[0].U.size() == s.channels[0].U.size());
+    CHECK(input::read_ubo_btf(dir / "r.btf").channels[0].U.size() == s.channels[0].U.size());
   }
   SECTION("the colour transformation is stored row-major, the mean beside it") {
     UboBtfSpec s = known_spec();
@@ -119,8 +119,8 @@ TEST_CASE("a UBO2014 .btf file: older versions, the cosine flag, rotations and t
     s.transform = {1, 2, 3, 4, 5, 6, 7, 8, 10};
     s.mean = {0.25f, 0.5f, 0.75f};
     test::write_ubo_btf(dir / "pca.btf", s);
-    const UboBtf b = read_ubo_btf(dir / "pca.btf");
-    CHECK(b.color_model == UboColorModel::Pca);
+    const input::UboBtf b = input::read_ubo_btf(dir / "pca.btf");
+    CHECK(b.color_model == input::UboColorModel::Pca);
     CHECK(b.color_transform(0, 1) == 2.0f);
     CHECK(b.color_transform(1, 0) == 4.0f);
     CHECK(b.color_transform(2, 2) == 10.0f);
@@ -134,7 +134,7 @@ TEST_CASE("UBO2014 colour models are undone as Bonn's btflib does", "[ubo_btf]")
     return std::array<double, 3>{Y + 1.13983 * V, Y - 0.39465 * U - 0.5806 * V, Y + 2.03211 * U};
   };
   const double eps = 1e-5;
-  UboBtf b;
+  input::UboBtf b;
   b.channels.resize(3);
   b.color_transform << 1, 2, 3, 4, 5, 6, 7, 8, 10;
   b.color_mean = Eigen::Vector3f(0.25f, 0.5f, 0.75f);
@@ -148,40 +148,40 @@ TEST_CASE("UBO2014 colour models are undone as Bonn's btflib does", "[ubo_btf]")
     d2[size_t(i)] = uniform(rng);
   }
   struct Case {
-    UboColorModel model;
+    input::UboColorModel model;
     std::function<std::array<double, 3>(double, double, double)> rgb;
   };
   const std::vector<Case> cases = {
-      {UboColorModel::Rgb, [](double a, double b_, double c) { return std::array<double, 3>{a, b_, c}; }},
-      {UboColorModel::Yuv, yuv},
-      {UboColorModel::Pca,
+      {input::UboColorModel::Rgb, [](double a, double b_, double c) { return std::array<double, 3>{a, b_, c}; }},
+      {input::UboColorModel::Yuv, yuv},
+      {input::UboColorModel::Pca,
        [](double a, double b_, double c) {  // the row vector (a, b, c) times T, plus the mean
          return std::array<double, 3>{a * 1 + b_ * 4 + c * 7 + 0.25, a * 2 + b_ * 5 + c * 8 + 0.5,
                                       a * 3 + b_ * 6 + c * 10 + 0.75};
        }},
-      {UboColorModel::YCoCg,
+      {input::UboColorModel::YCoCg,
        [](double Y, double Co, double Cg) { return std::array<double, 3>{Y + Co - Cg, Y + Cg, Y - Co - Cg}; }},
-      {UboColorModel::YlogUV, [&](double a, double U, double V) { return yuv(std::exp(a) - eps, U, V); }},
-      {UboColorModel::YlogUlogVlog,
+      {input::UboColorModel::YlogUV, [&](double a, double U, double V) { return yuv(std::exp(a) - eps, U, V); }},
+      {input::UboColorModel::YlogUlogVlog,
        [&](double a, double U, double V) {
          auto unlog = [&](double x) { return (x < 0 ? -1 : 1) * std::exp(std::abs(x)) * eps; };
          return yuv(std::exp(a) - eps, unlog(U), unlog(V));
        }},
-      {UboColorModel::YlogUdivYVdivY,
+      {input::UboColorModel::YlogUdivYVdivY,
        [&](double a, double u, double v) {
          const double Y = std::exp(a) - eps;
          return yuv(Y, u * (Y + eps), v * (Y + eps));
        }},
-      {UboColorModel::RgbLog,
+      {input::UboColorModel::RgbLog,
        [&](double a, double b_, double c) {
          return std::array<double, 3>{std::exp(a) - eps, std::exp(b_) - eps, std::exp(c) - eps};
        }},
   };
   for (const Case& c : cases) {
-    INFO(ubo_color_model_name(c.model));
+    INFO(input::ubo_color_model_name(c.model));
     b.color_model = c.model;
     std::vector<float> out(size_t(3 * n), NAN);
-    ubo_undecorrelate(b, {d0.data(), d1.data(), d2.data()}, n, out.data());
+    input::ubo_undecorrelate(b, {d0.data(), d1.data(), d2.data()}, n, out.data());
     for (long i = 0; i < n; ++i) {
       const auto want = c.rgb(d0[size_t(i)], d1[size_t(i)], d2[size_t(i)]);
       for (int k = 0; k < 3; ++k) CHECK(out[size_t(3 * i + k)] == Approx(want[size_t(k)]).epsilon(2e-6).margin(1e-5));

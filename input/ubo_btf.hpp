@@ -9,14 +9,14 @@
 //
 // read_ubo_btf checks everything before it allocates: every count against the bytes the file has
 // left, the directions, the colour model, and that nothing follows the last channel. Decoding
-// (model/ubo_btf_data.hpp) is done in texel blocks from the factors, which stay as read.
+// (input/ubo_btf_data.hpp) is done in texel blocks from the factors, which stay as read.
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
-namespace btfkit {
+namespace btfkit::input {
 
 // Bonn's colour models (btflib's undecorrelate.m), the ones btfkit decodes. Not read: 2 (CIELAB,
 // which Bonn's code decodes to sRGB-encoded values) and the spectral models 5 and 6.
@@ -77,4 +77,4 @@ UboBtf read_ubo_btf(const std::filesystem::path& file);
 // out[i * channels + c] receives its linear value (no clamping, as Bonn's btflib).
 void ubo_undecorrelate(const UboBtf& btf, const std::vector<const float*>& d, long n, float* out);
 
-}  // namespace btfkit
+}  // namespace btfkit::input
