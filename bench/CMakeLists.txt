@@ -3,6 +3,8 @@ add_executable(bench_sim bench_sim.cpp)
 target_link_libraries(bench_sim PRIVATE btfkit_sim btfkit_core benchmark::benchmark)
 add_executable(bench_image bench_image.cpp)
 target_link_libraries(bench_image PRIVATE btfkit_core benchmark::benchmark)
+add_executable(bench_camera_model bench_camera_model.cpp)
+target_link_libraries(bench_camera_model PRIVATE btfkit_core benchmark::benchmark)
 
 find_package(OpenCV REQUIRED COMPONENTS core calib3d)
 add_executable(rectify_accuracy rectify_accuracy.cpp)

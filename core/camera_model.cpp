@@ -11,7 +11,6 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <nlohmann/json.hpp>
-#include <unsupported/Eigen/AutoDiff>
 
 #include "core/direction.hpp"
 #include "core/error.hpp"
@@ -36,6 +35,23 @@ std::string message(const Parts&... parts) {
   std::string s;
   ((s += to_text(parts)), ...);
   return s;
+}
+
+// A value and its derivatives with respect to the undistorted point (x, y): forward-mode
+// automatic differentiation of distort_normalized, exact, and small enough to stay in registers.
+// Eigen's AutoDiffScalar builds expression templates: in the sanitizer build, rectify's "fewer
+// usable tags" test took 127 s with it, 24 s with this. Constants convert implicitly, with zero
+// derivatives.
+struct Dual {
+  double v = 0, dx = 0, dy = 0;
+  Dual(double value = 0) : v(value) {}  // implicit: the formula's constants
+  Dual(double value, double ddx, double ddy) : v(value), dx(ddx), dy(ddy) {}
+};
+Dual operator+(const Dual& a, const Dual& b) { return {a.v + b.v, a.dx + b.dx, a.dy + b.dy}; }
+Dual operator*(const Dual& a, const Dual& b) { return {a.v * b.v, a.dx * b.v + a.v * b.dx, a.dy * b.v + a.v * b.dy}; }
+Dual operator/(const Dual& a, const Dual& b) {
+  const double q = a.v / b.v;
+  return {q, (a.dx - q * b.dx) / b.v, (a.dy - q * b.dy) / b.v};
 }
 
 // Field access for from_json: every failure names the object and the field.
@@ -105,15 +121,13 @@ Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& undistorted) const {
 }
 
 Eigen::Vector2d CameraModel::distort(const Eigen::Vector2d& undistorted, Eigen::Matrix2d& jacobian) const {
-  // A value and its derivatives with respect to (x, y); the coefficients stay plain doubles.
-  using Dual = Eigen::AutoDiffScalar<Eigen::Vector2d>;
+  // The coefficients stay plain doubles: only the derivatives with respect to (x, y) are wanted.
   const std::array<double, 8> d = distortion.opencv_order();
-  const Dual x(undistorted.x(), 2, 0), y(undistorted.y(), 2, 1);
+  const Dual x(undistorted.x(), 1, 0), y(undistorted.y(), 0, 1);
   Dual xd, yd;
   distort_normalized(d.data(), x, y, xd, yd);
-  jacobian.row(0) = xd.derivatives().transpose();
-  jacobian.row(1) = yd.derivatives().transpose();
-  return {xd.value(), yd.value()};
+  jacobian << xd.dx, xd.dy, yd.dx, yd.dy;
+  return {xd.v, yd.v};
 }
 
 Eigen::Vector2d CameraModel::undistort(const Eigen::Vector2d& distorted) const {

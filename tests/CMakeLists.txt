@@ -12,7 +12,7 @@ target_link_libraries(btfkit_catch_main PUBLIC Catch2::Catch2)
 # sanitized suite's time (docs/fuzzing.md).
 set(btfkit_test_spec "")
 if(BTFKIT_SANITIZE STREQUAL "address")
-  set(btfkit_test_spec TEST_SPEC "~[heavy]")
+  set(btfkit_test_spec TEST_SPEC "~[heavy]~[.]")  # and not the hidden ones, as without a spec
 endif()
 
 # One test executable per module, sources mirroring the module folders; tests/support/ holds

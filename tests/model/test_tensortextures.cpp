@@ -63,9 +63,10 @@ TEST_CASE("ST-HOSVD: the error equals the discarded energy, and the energy error
   const TensorTextures m = decompose(D, o);
   double total = 0;
   for (float v : D.values()) total += double(v) * v;
-  // Views first here (7/2 > 9/3): discarded view energy of D, then illumination energy of D x3 Uv^T.
-  const ModeBasis bv = mode_basis_from_gram(mode_gram(D, 2));
-  const ModeBasis bl = mode_basis_from_gram(mode_gram(mode_product(D, bv.U.leftCols(2).transpose(), 2), 1));
+  // Views first here (7/2 > 9/3): discarded view energy of D, then illumination energy of D x3 Uv^T,
+  // each from the SVD of an unfolding (the textbook route, not the Grams decompose uses).
+  const ModeBasis bv = hosvd_textbook(D).modes[2];
+  const ModeBasis bl = hosvd_textbook(mode_product(D, bv.U.leftCols(2).transpose(), 2)).modes[1];
   double dropped = 0;
   for (size_t k = 2; k < bv.singular_values.size(); ++k) dropped += std::pow(bv.singular_values[k], 2);
   for (size_t k = 3; k < bl.singular_values.size(); ++k) dropped += std::pow(bl.singular_values[k], 2);
