@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -33,6 +34,19 @@ Eigen::Vector2d true_pixel(const Eigen::Matrix3d& H, const CameraModel& cam, con
   const Eigen::Vector2d n((u.x() / u.z() - cam.cx) / cam.fx, (u.y() / u.z() - cam.cy) / cam.fy);
   const Eigen::Vector2d d = cam.distort(n);
   return {cam.fx * d.x() + cam.cx, cam.fy * d.y() + cam.cy};
+}
+
+// A reported tag's four refined corners: their distances from where the truth puts them, in pixels.
+std::array<double, 4> corner_errors_px(const json& t, const Board& board, const Eigen::Matrix3d& H, const CameraModel& cam) {
+  const BoardTag* tag = board.find_tag(t["id"]);
+  REQUIRE(tag);
+  REQUIRE_FALSE(t["refined_px"].is_null());
+  std::array<double, 4> errors{};
+  for (size_t k = 0; k < 4; ++k) {
+    const Eigen::Vector2d got(t["refined_px"][k][0].get<double>(), t["refined_px"][k][1].get<double>());
+    errors[k] = (got - true_pixel(H, cam, tag->corners_mm[k])).norm();
+  }
+  return errors;
 }
 
 }  // namespace
@@ -67,11 +81,7 @@ TEST_CASE("btfkit detect lists the board's tags with refined corners where the t
       CHECK(ids == expected);
       const Eigen::Matrix3d& H = truth.frame(f.frame).homography;
       for (const auto& t : report["tags"]) {
-        REQUIRE_FALSE(t["refined_px"].is_null());
-        const BoardTag* tag = board.find_tag(t["id"]);
-        for (size_t k = 0; k < 4; ++k) {
-          const Eigen::Vector2d got(t["refined_px"][k][0].get<double>(), t["refined_px"][k][1].get<double>());
-          const double e = (got - true_pixel(H, cam, tag->corners_mm[k])).norm();
+        for (const double e : corner_errors_px(t, board, H, cam)) {
           if (with_board) errors.push_back(e);
           CHECK(e < 0.3);  // every corner; the median below is the measure
         }
@@ -112,12 +122,7 @@ TEST_CASE("btfkit detect on a small simulated photo: the board's tags, the text 
   const Eigen::Matrix3d& H = truth.frame(s.frames.front().frame).homography;
   for (const auto& t : report["tags"]) {
     CHECK(t["used"] == true);
-    const BoardTag* tag = board.find_tag(t["id"]);
-    REQUIRE(tag);
-    for (size_t k = 0; k < 4; ++k) {
-      const Eigen::Vector2d got(t["refined_px"][k][0].get<double>(), t["refined_px"][k][1].get<double>());
-      CHECK((got - true_pixel(H, cam, tag->corners_mm[k])).norm() < 0.3);
-    }
+    for (const double e : corner_errors_px(t, board, H, cam)) CHECK(e < 0.3);
   }
 
   // The text report and the picture.
